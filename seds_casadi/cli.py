@@ -1,0 +1,119 @@
+"""Command line: ``seds-casadi solve | verify``.
+
+Exit codes (DESIGN.md section 4): 0 solved and verified stable; 1 verification
+failed; 2 solver failure (the best feasible model is still written); 3 bad input.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import traceback
+from pathlib import Path
+
+from .exceptions import InputError, SEDSError
+
+EXIT_OK, EXIT_NOT_CERTIFIED, EXIT_SOLVER, EXIT_INPUT = 0, 1, 2, 3
+SOLVED_STATUSES = ("optimal", "optimal_inaccurate")
+
+
+def progress(message: str) -> None:
+    """One progress line on stderr (stdout stays for results)."""
+    print(f"[seds-casadi] {message}", file=sys.stderr, flush=True)
+
+
+def _cmd_solve(args) -> int:
+    from .pipeline import run_problem
+
+    outcome = run_problem(Path(args.problem), Path(args.out), log=progress)
+    if outcome["status"] not in SOLVED_STATUSES:
+        return EXIT_SOLVER
+    return EXIT_OK if outcome["certified"] else EXIT_NOT_CERTIFIED
+
+
+def _cmd_verify(args) -> int:
+    from .data import load_csv, load_lasa, load_npz, preprocess, protocol_p1
+    from .model import GMM
+    from .report import write_report
+    from .verify import verify
+
+    model = GMM.load(args.model)
+    demos = None
+    if args.data:
+        if args.data.endswith(".toml"):
+            from .problem_file import load_problem_data, parse_problem
+
+            demos = load_problem_data(parse_problem(args.data))
+        elif args.data.startswith("lasa:"):
+            demos = protocol_p1(load_lasa(args.data[len("lasa:"):]))
+        elif args.data.endswith(".npz"):
+            demos = preprocess(load_npz(args.data, target=model.attractor))
+        elif args.data.endswith(".csv"):
+            demos = preprocess(load_csv(args.data, target=model.attractor))
+        else:
+            raise InputError(
+                f"--data: expected a problem .toml, lasa:SHAPE, .npz or .csv, got {args.data!r}"
+            )
+        if demos.n_dims != model.n_dims:
+            raise InputError(
+                f"--data: expected demos with {model.n_dims} dimensions like the model, "
+                f"got {demos.n_dims}"
+            )
+    progress(f"verifying {args.model} (K={model.n_components}, d={model.n_dims})")
+    report = verify(model, demos, margin=args.margin)
+    paths = write_report(Path(args.out), model, report, demos=demos, title=Path(args.model).stem)
+    print(report.summary())
+    for name, path in paths.items():
+        progress(f"wrote {name}: {path}")
+    return EXIT_OK if report.certified else EXIT_NOT_CERTIFIED
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse exits 2 on bad usage; 2 means solver failure here, so use 3."""
+
+    def error(self, message):
+        self.print_usage(sys.stderr)
+        self.exit(EXIT_INPUT, f"seds-casadi: error: {message}\n")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="seds-casadi", description=__doc__.splitlines()[0])
+    parser.add_argument("--debug", action="store_true", help="show tracebacks")
+    sub = parser.add_subparsers(dest="command", required=True)
+    p = sub.add_parser("solve", help="learn a model from a TOML problem file")
+    p.add_argument("problem", help="problem file (.toml)")
+    p.add_argument("--out", required=True, help="run folder to write")
+    p.set_defaults(func=_cmd_solve)
+    p = sub.add_parser("verify", help="verify a model file independently")
+    p.add_argument("model", help="model file (.json, seds-casadi/model@1)")
+    p.add_argument("--data", help="demos: a problem .toml, lasa:SHAPE (protocol P1), .npz or .csv")
+    p.add_argument("--margin", type=float, default=0.0,
+                   help="required -lambda_max(A_k + A_k^T), in 1/time units (default 0)")
+    p.add_argument("--out", required=True, help="folder for verify.json and the reports")
+    p.set_defaults(func=_cmd_verify)
+    return parser
+
+
+def main(argv=None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    debug = args.debug
+    try:
+        return args.func(args)
+    except InputError as exc:
+        if debug:
+            traceback.print_exc()
+        print(f"seds-casadi: error: {exc}", file=sys.stderr)
+        return EXIT_INPUT
+    except SEDSError as exc:
+        if debug:
+            traceback.print_exc()
+        print(f"seds-casadi: error: {exc}", file=sys.stderr)
+        return EXIT_SOLVER
+    except KeyboardInterrupt:
+        print("seds-casadi: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,29 @@
+"""Exceptions raised by seds_casadi.
+
+Each subclasses a builtin as well, so callers may catch ``ValueError`` for bad
+input or ``RuntimeError`` for solver trouble without importing this module.
+"""
+
+
+class SEDSError(Exception):
+    """Base class of every error raised on purpose by seds_casadi."""
+
+
+class InputError(SEDSError, ValueError):
+    """User input (arrays, demonstrations, options) is malformed."""
+
+
+class ProblemFileError(InputError):
+    """A TOML problem file is malformed; the message names file, section and key."""
+
+
+class ModelFileError(InputError):
+    """A model JSON file is malformed; the message names the file and the field."""
+
+
+class SolverError(SEDSError, RuntimeError):
+    """The NLP solver failed and ``strict=True`` was requested."""
+
+
+class NotCertifiedError(SEDSError, RuntimeError):
+    """The verification module did not certify a model that had to be certified."""

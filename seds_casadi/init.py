@@ -1,0 +1,154 @@
+"""Initial guesses: EM on ``[xi; xidot]`` (scikit-learn), Algorithm 1's stabilising transform, BIC."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+
+from ._checks import as_array, check_positive_int
+from .exceptions import InputError
+from .model import GMM, parameter_count
+
+DEFAULT_REG_COVAR = 1e-6  # relative to the data variance, see fit_em
+
+
+def _check_xy(X, Xd) -> tuple[np.ndarray, np.ndarray]:
+    X = as_array("X", X, 2, "(n_samples, n_dims)")
+    Xd = as_array("Xd", Xd, 2, "(n_samples, n_dims)")
+    if Xd.shape != X.shape:
+        raise InputError(f"Expected Xd with shape {X.shape} like X, got {Xd.shape}")
+    return X, Xd
+
+
+def fit_em(X, Xd, n_components: int, attractor=None, random_state: int | None = 0,
+           reg_covar: float = DEFAULT_REG_COVAR, n_init: int = 1, max_iter: int = 500) -> GMM:
+    """Unconstrained GMM on ``[xi; xidot]`` by EM (full covariances, k-means init).
+
+    Parameters
+    ----------
+    X, Xd : array_like, shape (n_samples, n_dims)
+    n_components : int
+    attractor : array_like, shape (n_dims,), optional
+        Stored in the model; EM ignores it.  Defaults to the origin.
+    reg_covar : float
+        Covariance floor relative to the largest per-column data variance: it keeps
+        the likelihood bounded on nearly deterministic data.
+
+    Returns
+    -------
+    GMM
+    """
+    from sklearn.exceptions import ConvergenceWarning
+    from sklearn.mixture import GaussianMixture
+
+    X, Xd = _check_xy(X, Xd)
+    n_components = check_positive_int("n_components", n_components)
+    n, d = X.shape
+    if n_components > n:
+        raise InputError(f"Expected n_components <= n_samples ({n}), got {n_components}")
+    if n < 2:
+        raise InputError(f"Expected at least 2 samples, got {n}")
+    Z = np.hstack([X, Xd])
+    # Scale columns to unit variance for EM's numerics, then map back.
+    scale = Z.std(axis=0)
+    scale[scale == 0] = 1.0
+    gm = GaussianMixture(n_components=n_components, covariance_type="full", init_params="kmeans",
+                         reg_covar=reg_covar, random_state=random_state, n_init=n_init,
+                         max_iter=max_iter)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        gm.fit(Z / scale)
+    cov = gm.covariances_ * np.outer(scale, scale)[None]
+    cov = 0.5 * (cov + np.transpose(cov, (0, 2, 1)))
+    target = np.zeros(d) if attractor is None else as_array("attractor", attractor, 1, f"({d},)")
+    return GMM(priors=gm.weights_ / gm.weights_.sum(), means=gm.means_ * scale, covariances=cov,
+               attractor=target, meta={"objective": "em", "n_iter": int(gm.n_iter_),
+                                       "converged": bool(gm.converged_)})
+
+
+def stabilize(gmm: GMM, attractor=None, margin: float = 0.0) -> GMM:
+    """Algorithm 1: turn an EM fit into a model that meets Theorem 1 with ``margin``.
+
+    Keeps ``pi`` and ``mu_x``; replaces ``Sigma_x`` and ``Sigma_xd`` by the
+    diagonals of their absolute values and ``Sigma_x,xd`` by minus the diagonal of
+    its absolute values, so ``A_k = -D2 D1^-1`` is diagonal.  Diagonal entries of
+    ``D2`` are floored so that ``A_k + A_k^T <= -margin I`` (the paper's transform
+    leaves ``A_ii ~ 0`` where the EM cross-covariance is ~0), ``Sigma_xd`` is raised
+    where needed to keep each 2x2 block positive definite, and
+    ``mu_xd = A_k (mu_x - xi*)`` enforces condition (a).
+
+    Parameters
+    ----------
+    gmm : GMM
+    attractor : array_like, shape (n_dims,), optional
+        Defaults to ``gmm.attractor``.
+    margin : float
+        Required ``-lambda_max(A_k + A_k^T)``, in the model's units (1/time).
+
+    Returns
+    -------
+    GMM
+    """
+    d = gmm.n_dims
+    target = gmm.attractor if attractor is None else as_array("attractor", attractor, 1, f"({d},)")
+    if target.shape != (d,):
+        raise InputError(f"Expected attractor with shape ({d},), got {target.shape}")
+    if not (np.isfinite(margin) and margin >= 0):
+        raise InputError(f"Expected margin >= 0, got {margin!r}")
+    K = gmm.n_components
+    cov = gmm.covariances
+    idx = np.arange(d)
+    d1 = np.abs(cov[:, idx, idx])  # Sigma_x diagonal
+    d2 = np.abs(cov[:, d + idx, idx])  # |Sigma_xd,x| diagonal
+    d3 = np.abs(cov[:, d + idx, d + idx])  # Sigma_xd diagonal
+    tiny = 1e-12 * max(d1.max(), 1.0)
+    d1 = np.maximum(d1, tiny)
+    # A_ii = -d2/d1 and A + A^T = diag(-2 d2/d1): need 2 d2/d1 >= margin, with headroom
+    # so that the guess is strictly feasible for the solver's minors.
+    rate_floor = max(0.5 * margin * 1.01, 1e-8)
+    d2 = np.maximum(d2, rate_floor * d1)
+    # PD of [[d1, -d2], [-d2, d3]]  <=>  d1 d3 > d2^2
+    d3 = np.maximum(d3, 1.01 * d2**2 / d1 + tiny)
+    new_cov = np.zeros_like(cov)
+    new_cov[:, idx, idx] = d1
+    new_cov[:, d + idx, d + idx] = d3
+    new_cov[:, d + idx, idx] = -d2
+    new_cov[:, idx, d + idx] = -d2
+    A = -d2 / d1  # (K, d) diagonal of A_k
+    mu_x = gmm.means[:, :d]
+    means = np.hstack([mu_x, A * (mu_x - target)])
+    meta = dict(gmm.meta, initial_guess="algorithm1", margin=float(margin))
+    return GMM(gmm.priors, means, new_cov.reshape(K, 2 * d, 2 * d), target, meta)
+
+
+def bic(gmm: GMM, X, Xd, form: str = "em") -> float:
+    """Bayesian information criterion, eq. 22: ``T J + (n_p / 2) log T``.
+
+    ``J`` is the mean negative log-likelihood and ``n_p`` the free parameters of
+    ``form`` (``"em"`` for an unconstrained GMM, ``"likelihood"`` for SEDS).
+    """
+    X, Xd = _check_xy(X, Xd)
+    T = X.shape[0]
+    J = -float(np.mean(gmm.log_likelihood(X, Xd)))
+    return T * J + 0.5 * parameter_count(gmm.n_components, gmm.n_dims, form) * np.log(T)
+
+
+def select_k_bic(X, Xd, k_range=range(1, 11), attractor=None, random_state: int | None = 0,
+                 reg_covar: float = DEFAULT_REG_COVAR) -> tuple[int, dict[int, float], dict[int, GMM]]:
+    """EM for every ``K`` in ``k_range``; return the ``K`` of lowest BIC, the BIC curve and the fits.
+
+    ``K`` larger than the number of samples is skipped.
+    """
+    X, Xd = _check_xy(X, Xd)
+    curve, fits = {}, {}
+    for k in k_range:
+        k = check_positive_int("K", k)
+        if k > X.shape[0]:
+            continue
+        fits[k] = fit_em(X, Xd, k, attractor=attractor, random_state=random_state, reg_covar=reg_covar)
+        curve[k] = bic(fits[k], X, Xd, "em")
+    if not curve:
+        raise InputError(f"No K in {list(k_range)} fits {X.shape[0]} samples")
+    best = min(curve, key=curve.get)
+    return best, curve, fits

@@ -1,0 +1,113 @@
+"""Accuracy measures: the paper's eq. 23, velocity RMSE, direction error, DTW, swept area."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ._checks import as_array
+from .exceptions import InputError
+
+EQ23_R = 0.6
+EQ23_Q = 0.4
+EQ23_EPS = 1e-20
+
+
+def _pair(Xd_true, Xd_pred) -> tuple[np.ndarray, np.ndarray]:
+    a = as_array("Xd_true", Xd_true, 2, "(n_samples, n_dims)")
+    b = as_array("Xd_pred", Xd_pred, 2, "(n_samples, n_dims)")
+    if a.shape != b.shape:
+        raise InputError(f"Expected Xd_pred with shape {a.shape} like Xd_true, got {b.shape}")
+    if a.shape[0] == 0:
+        raise InputError("Expected at least one sample, got 0")
+    return a, b
+
+
+def eq23_pointwise(Xd_true, Xd_pred, r: float = EQ23_R, q: float = EQ23_Q,
+                   eps: float = EQ23_EPS) -> np.ndarray:
+    """Per-point error of eq. 23 (with the square root of DESIGN.md section 1).
+
+    ``sqrt(r (1 - xd.xh / (|xd||xh| + eps))^2 + q |xd - xh|^2 / (|xd|^2 + eps))``
+
+    Parameters
+    ----------
+    Xd_true, Xd_pred : array_like, shape (n_samples, n_dims)
+
+    Returns
+    -------
+    e : ndarray, shape (n_samples,)
+    """
+    a, b = _pair(Xd_true, Xd_pred)
+    na, nb = np.linalg.norm(a, axis=1), np.linalg.norm(b, axis=1)
+    cos_term = 1.0 - np.sum(a * b, axis=1) / (na * nb + eps)
+    mag_term = np.sum((a - b) ** 2, axis=1) / (na**2 + eps)
+    return np.sqrt(r * cos_term**2 + q * mag_term)
+
+
+def eq23(Xd_true, Xd_pred, r: float = EQ23_R, q: float = EQ23_Q, eps: float = EQ23_EPS) -> float:
+    """Mean of :func:`eq23_pointwise` over the samples.
+
+    Examples
+    --------
+    >>> round(eq23([[1.0, 0.0]], [[0.0, 1.0]]), 12)  # sqrt(0.6 * 1 + 0.4 * 2)
+    1.183215956620
+    """
+    return float(np.mean(eq23_pointwise(Xd_true, Xd_pred, r, q, eps)))
+
+
+def velocity_rmse(Xd_true, Xd_pred) -> float:
+    """Root mean squared velocity error ``sqrt(mean |xd - xh|^2)``."""
+    a, b = _pair(Xd_true, Xd_pred)
+    return float(np.sqrt(np.mean(np.sum((a - b) ** 2, axis=1))))
+
+
+def direction_error(Xd_true, Xd_pred, eps: float = EQ23_EPS) -> float:
+    """Mean ``|1 - cos|`` between demonstrated and predicted velocities."""
+    a, b = _pair(Xd_true, Xd_pred)
+    cos = np.sum(a * b, axis=1) / (np.linalg.norm(a, axis=1) * np.linalg.norm(b, axis=1) + eps)
+    return float(np.mean(np.abs(1.0 - cos)))
+
+
+def final_distance(trajectory, target) -> float:
+    """Distance from a rollout's last point to the target.
+
+    Parameters
+    ----------
+    trajectory : array_like, shape (n_steps, n_dims)
+    target : array_like, shape (n_dims,)
+    """
+    traj = as_array("trajectory", trajectory, 2, "(n_steps, n_dims)")
+    target = as_array("target", target, 1, f"({traj.shape[1]},)")
+    return float(np.linalg.norm(traj[-1] - target))
+
+
+def _curves(rollout, demo) -> tuple[np.ndarray, np.ndarray]:
+    a = as_array("rollout", rollout, 2, "(n_steps, n_dims)")
+    b = as_array("demo", demo, 2, "(n_steps, n_dims)")
+    if a.shape[1] != b.shape[1]:
+        raise InputError(f"Expected demo with {a.shape[1]} columns like the rollout, got {b.shape}")
+    return a, b
+
+
+def dtw_distance(rollout, demo) -> float:
+    """Dynamic time warping distance (Euclidean point cost) between two curves.
+
+    Uses ``similaritymeasures.dtw``.
+    """
+    import similaritymeasures
+
+    a, b = _curves(rollout, demo)
+    distance, _ = similaritymeasures.dtw(a, b)
+    return float(distance)
+
+
+def swept_error_area(rollout, demo) -> float:
+    """Area between a planar rollout and a demo (``similaritymeasures.area_between_two_curves``).
+
+    Only defined for ``n_dims == 2``.
+    """
+    import similaritymeasures
+
+    a, b = _curves(rollout, demo)
+    if a.shape[1] != 2:
+        raise InputError(f"Expected planar curves (n_steps, 2) for the swept area, got {a.shape}")
+    return float(similaritymeasures.area_between_two_curves(a, b))

@@ -1,0 +1,343 @@
+"""Gaussian mixture model of ``[xi; xidot]`` and its regression velocity field (GMR).
+
+The model is the paper's eq. 4-9: ``K`` components on the joint space of
+position ``xi`` (``d`` values) and velocity ``xidot`` (``d`` values).  The
+velocity field is ``f(xi) = sum_k h_k(xi) (A_k xi + b_k)`` with
+``A_k = Sigma_xd,x Sigma_x^-1`` and ``b_k = mu_xd - A_k mu_x``.
+
+Everything here is plain numpy, vectorised over samples, and evaluated in log
+space so that ``f`` stays finite far from the data.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from scipy.special import logsumexp
+
+from ._checks import as_array
+from ._io import write_json_atomic
+from .exceptions import InputError, ModelFileError
+
+MODEL_FORMAT = "seds-casadi/model@1"
+SYMMETRY_TOL = 1e-10  # relative; JSON keeps floats exactly, so only real asymmetry trips it
+SIMPLEX_TOL = 1e-9
+
+
+@dataclass(frozen=True)
+class GMM:
+    """A Gaussian mixture on ``[xi; xidot]`` with an attractor.
+
+    Parameters
+    ----------
+    priors : ndarray, shape (n_components,)
+        Mixing weights, on the simplex.
+    means : ndarray, shape (n_components, 2 * n_dims)
+        Component means ``[mu_x; mu_xd]``.
+    covariances : ndarray, shape (n_components, 2 * n_dims, 2 * n_dims)
+        Symmetric positive definite component covariances.
+    attractor : ndarray, shape (n_dims,)
+        The target ``xi*``.
+    meta : dict
+        Free-form provenance (objective, solver status, data name, ...).
+    """
+
+    priors: np.ndarray
+    means: np.ndarray
+    covariances: np.ndarray
+    attractor: np.ndarray
+    meta: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        priors = as_array("priors", self.priors, 1, "(n_components,)")
+        n_components = priors.shape[0]
+        if n_components < 1:
+            raise InputError("Expected at least one component, got priors with shape (0,)")
+        attractor = as_array("attractor", self.attractor, 1, "(n_dims,)")
+        d = attractor.shape[0]
+        if d < 1:
+            raise InputError("Expected attractor with shape (n_dims,), n_dims >= 1, got (0,)")
+        means = as_array("means", self.means, 2, f"({n_components}, {2 * d})")
+        if means.shape != (n_components, 2 * d):
+            raise InputError(f"Expected means with shape ({n_components}, {2 * d}), got {means.shape}")
+        cov = as_array("covariances", self.covariances, 3, f"({n_components}, {2 * d}, {2 * d})")
+        if cov.shape != (n_components, 2 * d, 2 * d):
+            raise InputError(
+                f"Expected covariances with shape ({n_components}, {2 * d}, {2 * d}), got {cov.shape}"
+            )
+        if np.any(priors <= 0) or abs(priors.sum() - 1.0) > SIMPLEX_TOL:
+            raise InputError(
+                f"Expected priors > 0 summing to 1, got {np.array2string(priors, precision=6)}"
+                f" (sum {priors.sum():.12g})"
+            )
+        for k in range(n_components):
+            scale = max(np.abs(cov[k]).max(), np.finfo(float).tiny)
+            if np.abs(cov[k] - cov[k].T).max() > SYMMETRY_TOL * scale:
+                raise InputError(f"Expected symmetric covariances, component {k} is not symmetric")
+            try:
+                np.linalg.cholesky(cov[k])
+            except np.linalg.LinAlgError:
+                eig = np.linalg.eigvalsh(cov[k]).min()
+                raise InputError(
+                    f"Expected positive definite covariances, component {k} has eigenvalue {eig:.3g}"
+                ) from None
+        # Freeze validated copies; the dataclass is immutable from here on.
+        for name, value in (("priors", priors), ("means", means), ("covariances", cov),
+                            ("attractor", attractor)):
+            value = value.copy()
+            value.setflags(write=False)
+            object.__setattr__(self, name, value)
+        object.__setattr__(self, "meta", dict(self.meta))
+
+    # ----------------------------------------------------------------- shapes
+    @property
+    def n_components(self) -> int:
+        """Number of mixture components ``K``."""
+        return self.priors.shape[0]
+
+    @property
+    def n_dims(self) -> int:
+        """State dimension ``d``."""
+        return self.attractor.shape[0]
+
+    def n_parameters(self, form: str = "likelihood") -> int:
+        """Free parameters after eliminating ``mu_xd`` by condition (a).
+
+        ``"likelihood"``: ``K (1 + 2 d (d + 1))``; ``"mse"``: ``K (1 + 3/2 d (d + 1))``
+        (``Sigma_xd`` unused).  These are the counts of DESIGN.md section 1.
+        """
+        return parameter_count(self.n_components, self.n_dims, form)
+
+    # ---------------------------------------------------------- linear parts
+    def linear_systems(self) -> tuple[np.ndarray, np.ndarray]:
+        """Per-component linear systems ``A_k`` and offsets ``b_k``.
+
+        Returns
+        -------
+        A : ndarray, shape (n_components, n_dims, n_dims)
+        b : ndarray, shape (n_components, n_dims)
+        """
+        d = self.n_dims
+        sxx = self.covariances[:, :d, :d]
+        sdx = self.covariances[:, d:, :d]
+        # A Sigma_x = Sigma_xd,x  <=>  Sigma_x A^T = Sigma_x,xd (Sigma_x symmetric)
+        A = np.transpose(np.linalg.solve(sxx, np.transpose(sdx, (0, 2, 1))), (0, 2, 1))
+        b = self.means[:, d:] - np.einsum("kij,kj->ki", A, self.means[:, :d])
+        return A, b
+
+    # ------------------------------------------------------------------- GMR
+    def _position_log_densities(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``log pi_k N(x; mu_x^k, Sigma_x^k)`` and the whitened residual gradients.
+
+        Returns
+        -------
+        log_w : ndarray, shape (n_samples, n_components)
+        grad : ndarray, shape (n_samples, n_components, n_dims)
+            ``d/dx log N_k = -Sigma_x^-1 (x - mu_x)``.
+        """
+        d = self.n_dims
+        L = np.linalg.cholesky(self.covariances[:, :d, :d])
+        diff = X[:, None, :] - self.means[None, :, :d]  # (n, K, d)
+        # Solve L z = diff for every component without forming inverses.
+        z = np.linalg.solve(L[None], diff[..., None])[..., 0]
+        log_det = 2.0 * np.log(np.diagonal(L, axis1=1, axis2=2)).sum(axis=1)
+        log_w = (np.log(self.priors) - 0.5 * (d * math.log(2 * math.pi) + log_det))[None] \
+            - 0.5 * np.sum(z * z, axis=2)
+        grad = -np.linalg.solve(np.transpose(L, (0, 2, 1))[None], z[..., None])[..., 0]
+        return log_w, grad
+
+    def responsibilities(self, X) -> np.ndarray:
+        """Activation weights ``h_k(xi)`` (eq. 9), computed in log space.
+
+        Parameters
+        ----------
+        X : array_like, shape (n_samples, n_dims)
+
+        Returns
+        -------
+        H : ndarray, shape (n_samples, n_components)
+        """
+        X = self._check_positions(X)
+        log_w, _ = self._position_log_densities(X)
+        return np.exp(log_w - logsumexp(log_w, axis=1, keepdims=True))
+
+    def velocity(self, X) -> np.ndarray:
+        """GMR velocity ``f(xi)`` (eq. 9).
+
+        Parameters
+        ----------
+        X : array_like, shape (n_samples, n_dims)
+
+        Returns
+        -------
+        Xd : ndarray, shape (n_samples, n_dims)
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from seds_casadi.model import GMM
+        >>> m = GMM(priors=[1.0], means=[[0.0, 0.0]], covariances=[[[1.0, -2.0], [-2.0, 5.0]]],
+        ...         attractor=[0.0])
+        >>> m.velocity([[1.0], [3.0]]).ravel().tolist()
+        [-2.0, -6.0]
+        """
+        X = self._check_positions(X)
+        A, b = self.linear_systems()
+        log_w, _ = self._position_log_densities(X)
+        H = np.exp(log_w - logsumexp(log_w, axis=1, keepdims=True))
+        F = np.einsum("kij,nj->nki", A, X) + b[None]  # (n, K, d)
+        return np.einsum("nk,nki->ni", H, F)
+
+    def jacobian(self, X) -> np.ndarray:
+        """Analytic Jacobian ``df/dxi`` of the GMR velocity.
+
+        ``J = sum_k h_k A_k + sum_k (A_k xi + b_k) h_k (g_k - sum_j h_j g_j)^T`` with
+        ``g_k = -Sigma_x^k^-1 (xi - mu_x^k)``.
+
+        Parameters
+        ----------
+        X : array_like, shape (n_samples, n_dims)
+
+        Returns
+        -------
+        J : ndarray, shape (n_samples, n_dims, n_dims)
+        """
+        X = self._check_positions(X)
+        A, b = self.linear_systems()
+        log_w, grad = self._position_log_densities(X)
+        H = np.exp(log_w - logsumexp(log_w, axis=1, keepdims=True))
+        F = np.einsum("kij,nj->nki", A, X) + b[None]
+        g_bar = np.einsum("nk,nkj->nj", H, grad)
+        dH = H[..., None] * (grad - g_bar[:, None, :])  # (n, K, d)
+        return np.einsum("nk,kij->nij", H, A) + np.einsum("nki,nkj->nij", F, dH)
+
+    # -------------------------------------------------------------- density
+    def log_likelihood(self, X, Xd) -> np.ndarray:
+        """Per-sample joint log-density ``log P(xi, xidot)`` (eq. 5).
+
+        Parameters
+        ----------
+        X, Xd : array_like, shape (n_samples, n_dims)
+
+        Returns
+        -------
+        log_p : ndarray, shape (n_samples,)
+        """
+        X = self._check_positions(X)
+        Xd = as_array("Xd", Xd, 2, f"(n_samples, {self.n_dims})")
+        if Xd.shape != X.shape:
+            raise InputError(f"Expected Xd with shape {X.shape} like X, got {Xd.shape}")
+        Z = np.hstack([X, Xd])
+        D = Z.shape[1]
+        L = np.linalg.cholesky(self.covariances)
+        diff = Z[:, None, :] - self.means[None]
+        z = np.linalg.solve(L[None], diff[..., None])[..., 0]
+        log_det = 2.0 * np.log(np.diagonal(L, axis1=1, axis2=2)).sum(axis=1)
+        log_w = (np.log(self.priors) - 0.5 * (D * math.log(2 * math.pi) + log_det))[None] \
+            - 0.5 * np.sum(z * z, axis=2)
+        return logsumexp(log_w, axis=1)
+
+    def _check_positions(self, X) -> np.ndarray:
+        X = as_array("X", X, 2, f"(n_samples, {self.n_dims})")
+        if X.shape[1] != self.n_dims:
+            raise InputError(f"Expected X with shape (n_samples, {self.n_dims}), got {X.shape}")
+        return X
+
+    # -------------------------------------------------------------- JSON I/O
+    def to_dict(self) -> dict:
+        """The ``seds-casadi/model@1`` dictionary (see docs/model_format.md)."""
+        return {
+            "format": MODEL_FORMAT,
+            "dim": self.n_dims,
+            "attractor": self.attractor.tolist(),
+            "priors": self.priors.tolist(),
+            "means": self.means.tolist(),
+            "covariances": self.covariances.tolist(),
+            "meta": self.meta,
+        }
+
+    @classmethod
+    def from_dict(cls, data: dict, source: str = "model") -> GMM:
+        """Build a model from a ``seds-casadi/model@1`` dictionary, validating every field."""
+        if not isinstance(data, dict):
+            raise ModelFileError(f"{source}: expected a JSON object, got {type(data).__name__}")
+        if data.get("format") != MODEL_FORMAT:
+            raise ModelFileError(
+                f"{source}: field 'format': expected {MODEL_FORMAT!r}, got {data.get('format')!r}"
+            )
+        required = ("dim", "attractor", "priors", "means", "covariances")
+        missing = [k for k in required if k not in data]
+        if missing:
+            raise ModelFileError(f"{source}: missing field(s) {', '.join(map(repr, missing))}")
+        unknown = sorted(set(data) - set(required) - {"format", "meta"})
+        if unknown:
+            raise ModelFileError(f"{source}: unknown field(s) {', '.join(map(repr, unknown))}")
+        dim = data["dim"]
+        if isinstance(dim, bool) or not isinstance(dim, int) or dim < 1:
+            raise ModelFileError(f"{source}: field 'dim': expected an integer >= 1, got {dim!r}")
+        meta = data.get("meta", {})
+        if not isinstance(meta, dict):
+            raise ModelFileError(f"{source}: field 'meta': expected an object, got {type(meta).__name__}")
+        arrays = {}
+        for name in required[1:]:
+            try:
+                arrays[name] = np.array(data[name], dtype=float)
+            except (TypeError, ValueError):
+                raise ModelFileError(
+                    f"{source}: field {name!r}: expected a (nested) list of numbers"
+                ) from None
+        if arrays["attractor"].shape != (dim,):
+            raise ModelFileError(
+                f"{source}: field 'attractor': expected shape ({dim},) from 'dim',"
+                f" got {arrays['attractor'].shape}"
+            )
+        try:
+            return cls(meta=meta, **arrays)
+        except InputError as exc:
+            field_name = next((n for n in required[1:] if n in str(exc)), "model")
+            raise ModelFileError(f"{source}: field {field_name!r}: {exc}") from None
+
+    def save(self, path) -> None:
+        """Write the model as JSON, atomically (a crash never leaves half a file)."""
+        write_json_atomic(path, self.to_dict())
+
+    @classmethod
+    def load(cls, path) -> GMM:
+        """Read a ``seds-casadi/model@1`` JSON file; never executes code."""
+        path = Path(path)
+        try:
+            text = path.read_text()
+        except OSError as exc:
+            raise ModelFileError(f"{path}: cannot read model file ({exc.strerror})") from None
+        try:
+            data = json.loads(text, parse_constant=_reject_constant)
+        except (json.JSONDecodeError, ValueError) as exc:
+            raise ModelFileError(f"{path}: not valid JSON ({exc})") from None
+        return cls.from_dict(data, source=str(path))
+
+
+def _reject_constant(name: str):
+    raise ValueError(f"non-finite number {name} is not allowed")
+
+
+def parameter_count(n_components: int, n_dims: int, form: str = "likelihood") -> int:
+    """Free parameters of a SEDS model (DESIGN.md section 1).
+
+    Examples
+    --------
+    >>> parameter_count(6, 2, "likelihood"), parameter_count(6, 2, "mse")
+    (78, 60)
+    """
+    K, d = n_components, n_dims
+    if form == "likelihood":
+        return K * (1 + 2 * d * (d + 1))
+    if form in ("mse", "direction"):
+        return K * (1 + 3 * d * (d + 1) // 2)
+    if form == "em":
+        # unconstrained joint GMM: priors (K-1), means 2d, covariances d(2d+1)
+        return K * (1 + 2 * d + d * (2 * d + 1)) - 1
+    raise InputError(f"Expected form 'likelihood', 'mse', 'direction' or 'em', got {form!r}")

@@ -1,0 +1,214 @@
+"""TOML problem files: parse, validate against a schema, load the data they name.
+
+The format is documented in docs/problem_format.md.  Every key is checked: an
+unknown key is an error naming the file, the section and the closest known key.
+"""
+
+from __future__ import annotations
+
+import difflib
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from .exceptions import InputError, ProblemFileError
+
+OBJECTIVE_KINDS = ("em", "likelihood", "mse", "direction")
+
+
+@dataclass(frozen=True)
+class Key:
+    """One allowed key: accepted Python types, default, and a check returning an error or None."""
+
+    types: tuple
+    default: Any = None
+    check: Any = None
+    expected: str = ""
+
+
+def _positive_int(v):
+    return None if v >= 1 else "an integer >= 1"
+
+
+def _nonneg(v):
+    return None if v >= 0 else "a number >= 0"
+
+
+def _k_range(v):
+    ok = (len(v) == 2 and all(isinstance(x, int) and not isinstance(x, bool) for x in v)
+          and 1 <= v[0] <= v[1])
+    return None if ok else "[k_min, k_max] with 1 <= k_min <= k_max"
+
+
+def _one_of(options):
+    def check(v):
+        return None if v in options else "one of " + ", ".join(repr(o) for o in options)
+    return check
+
+
+def _float_list(v):
+    return None if all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v) \
+        else "a list of numbers"
+
+
+NUMBER = (int, float)
+SCHEMA: dict[str, dict[str, Key]] = {
+    "data": {
+        "source": Key((str,), None, _one_of(("lasa", "npz", "csv"))),
+        "shape": Key((str,)),
+        "path": Key((str,)),
+        "target": Key((list,), None, _float_list),
+        "name": Key((str,)),
+    },
+    "data.preprocess": {
+        "subsample": Key((int,), 1, _positive_int),
+        "trim_speed": Key(NUMBER, None, _nonneg),
+        "shift_to_target": Key((bool,), False),
+        "zero_final_velocity": Key((bool,), False),
+    },
+    "model": {
+        "n_components": Key((int,), None, _positive_int),
+        "k_range": Key((list,), None, _k_range),
+        "seed": Key((int,), 0),
+        "reg_covar": Key(NUMBER, 1e-6, _nonneg),
+    },
+    "objective": {
+        "kind": Key((str,), "em", _one_of(OBJECTIVE_KINDS)),
+    },
+}
+
+
+@dataclass
+class ProblemSpec:
+    """A validated problem file: one dict per section with defaults filled in."""
+
+    path: Path
+    sections: dict[str, dict[str, Any]] = field(default_factory=dict)
+
+    def __getitem__(self, section: str) -> dict[str, Any]:
+        return self.sections[section]
+
+    @property
+    def name(self) -> str:
+        data = self.sections["data"]
+        return data.get("name") or data.get("shape") or Path(data.get("path") or self.path).stem
+
+
+def _type_name(types: tuple) -> str:
+    names = {int: "an integer", float: "a number", str: "a string", bool: "true or false",
+             list: "a list", dict: "a table"}
+    return " or ".join(dict.fromkeys(names[t] for t in types))
+
+
+def _flatten(table: dict, prefix: str, out: dict, path: Path) -> None:
+    """Split nested TOML tables into 'section.sub' entries known to the schema."""
+    for key, value in table.items():
+        name = f"{prefix}.{key}" if prefix else key
+        if isinstance(value, dict) and (name in SCHEMA or not prefix):
+            out.setdefault(name, {})
+            _flatten(value, name, out, path)
+        elif not prefix:
+            raise ProblemFileError(f"{path}: top-level key {key!r} must be a [section]")
+        else:
+            out[prefix][key] = value
+
+
+def _suggest(word: str, options) -> str:
+    close = difflib.get_close_matches(word, list(options), n=1, cutoff=0.6)
+    return f" (did you mean {close[0]!r}?)" if close else ""
+
+
+def parse_problem(path) -> ProblemSpec:
+    """Read and validate a TOML problem file.
+
+    Raises
+    ------
+    ProblemFileError
+        Naming file, section, key, what was expected and what was received.
+    """
+    path = Path(path)
+    try:
+        raw = tomllib.loads(path.read_text())
+    except OSError as exc:
+        raise ProblemFileError(f"{path}: cannot read problem file ({exc.strerror})") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ProblemFileError(f"{path}: not valid TOML ({exc})") from None
+    sections: dict[str, dict] = {}
+    _flatten(raw, "", sections, path)
+    for name in sections:
+        if name not in SCHEMA:
+            raise ProblemFileError(
+                f"{path}: unknown section [{name}]{_suggest(name, SCHEMA)}; "
+                f"expected one of {', '.join('[' + s + ']' for s in SCHEMA)}"
+            )
+    spec = ProblemSpec(path)
+    for sec_name, keys in SCHEMA.items():
+        given = sections.get(sec_name, {})
+        values = {}
+        for key, value in given.items():
+            if key not in keys:
+                raise ProblemFileError(
+                    f"{path}: [{sec_name}] unknown key {key!r}{_suggest(key, keys)}; "
+                    f"expected one of {', '.join(keys)}"
+                )
+            rule = keys[key]
+            ok_type = isinstance(value, rule.types) and not (
+                isinstance(value, bool) and bool not in rule.types)
+            if float in rule.types and isinstance(value, int) and not isinstance(value, bool):
+                value, ok_type = float(value), True
+            problem = None if ok_type else _type_name(rule.types)
+            if problem is None and rule.check is not None:
+                problem = rule.check(value)
+            if problem is not None:
+                raise ProblemFileError(
+                    f"{path}: [{sec_name}] {key}: expected {problem}, got {value!r}"
+                )
+            values[key] = value
+        for key, rule in keys.items():
+            values.setdefault(key, rule.default)
+        spec.sections[sec_name] = values
+    _check_consistency(spec)
+    return spec
+
+
+def _check_consistency(spec: ProblemSpec) -> None:
+    path, data, model = spec.path, spec["data"], spec["model"]
+    if data["source"] is None:
+        raise ProblemFileError(f"{path}: [data] source: expected 'lasa', 'npz' or 'csv', got nothing")
+    if data["source"] == "lasa" and not data["shape"]:
+        raise ProblemFileError(f"{path}: [data] shape: expected a LASA shape name for source 'lasa'")
+    if data["source"] in ("npz", "csv") and not data["path"]:
+        raise ProblemFileError(
+            f"{path}: [data] path: expected a file path for source {data['source']!r}"
+        )
+    if (model["n_components"] is None) == (model["k_range"] is None):
+        raise ProblemFileError(
+            f"{path}: [model]: expected exactly one of n_components or k_range, got "
+            f"{'both' if model['n_components'] is not None else 'neither'}"
+        )
+
+
+def load_problem_data(spec: ProblemSpec):
+    """Load and preprocess the demonstrations a problem file names.
+
+    Returns
+    -------
+    Demos
+    """
+    from . import data as data_mod
+
+    d = spec["data"]
+    try:
+        if d["source"] == "lasa":
+            demos = data_mod.load_lasa(d["shape"])
+        else:
+            file = (spec.path.parent / d["path"]).resolve()
+            loader = data_mod.load_npz if d["source"] == "npz" else data_mod.load_csv
+            demos = loader(file, target=d["target"])
+        if d["target"] is not None and d["source"] == "lasa":
+            demos = data_mod.Demos(demos.demos, d["target"], demos.name, dict(demos.meta))
+        demos = data_mod.preprocess(demos, **spec["data.preprocess"])
+    except InputError as exc:
+        raise ProblemFileError(f"{spec.path}: [data]: {exc}") from None
+    return demos

@@ -1,0 +1,5 @@
+"""Named tolerances for tests (DESIGN.md section 5); import from here, never inline a new one."""
+
+TOL_EXACT = 1e-10  # exact algebra
+TOL_SOLVER = 1e-6  # results returned by a solver
+TOL_STAT = 1e-2  # statistical fits
