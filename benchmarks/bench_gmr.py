@@ -12,12 +12,12 @@ import argparse
 import time
 
 import numpy as np
-from _common import header, summary, table, write_section
-from seds_casadi.verify import verify
 
+from _common import header, summary, table, write_section
 from seds_casadi.data import lasa_names, load_lasa, protocol_p1
 from seds_casadi.init import fit_em, select_k_bic
 from seds_casadi.metrics import eq23_pointwise
+from seds_casadi.verify import verify
 
 
 def run(shapes):

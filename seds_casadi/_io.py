@@ -22,3 +22,10 @@ def write_text_atomic(path, text: str) -> Path:
 def write_json_atomic(path, data) -> Path:
     """Write ``data`` as indented JSON; NaN and inf are refused (not valid JSON)."""
     return write_text_atomic(path, json.dumps(data, indent=1, allow_nan=False) + "\n")
+
+
+def progress(message: str) -> None:
+    """One progress line on stderr (stdout stays for results)."""
+    import sys
+
+    print(f"[seds-casadi] {message}", file=sys.stderr, flush=True)

@@ -11,15 +11,11 @@ import sys
 import traceback
 from pathlib import Path
 
+from ._io import progress
 from .exceptions import InputError, SEDSError
 
 EXIT_OK, EXIT_NOT_CERTIFIED, EXIT_SOLVER, EXIT_INPUT = 0, 1, 2, 3
 SOLVED_STATUSES = ("optimal", "optimal_inaccurate")
-
-
-def progress(message: str) -> None:
-    """One progress line on stderr (stdout stays for results)."""
-    print(f"[seds-casadi] {message}", file=sys.stderr, flush=True)
 
 
 def _cmd_solve(args) -> int:

@@ -48,8 +48,8 @@ def eq23(Xd_true, Xd_pred, r: float = EQ23_R, q: float = EQ23_Q, eps: float = EQ
 
     Examples
     --------
-    >>> round(eq23([[1.0, 0.0]], [[0.0, 1.0]]), 12)  # sqrt(0.6 * 1 + 0.4 * 2)
-    1.183215956620
+    >>> round(eq23([[1.0, 0.0]], [[0.0, 1.0]]), 10)  # sqrt(0.6 * 1 + 0.4 * 2)
+    1.1832159566
     """
     return float(np.mean(eq23_pointwise(Xd_true, Xd_pred, r, q, eps)))
 

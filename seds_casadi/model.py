@@ -14,6 +14,7 @@ from __future__ import annotations
 import json
 import math
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 
 import numpy as np
@@ -130,25 +131,22 @@ class GMM:
         return A, b
 
     # ------------------------------------------------------------------- GMR
-    def _position_log_densities(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``log pi_k N(x; mu_x^k, Sigma_x^k)`` and the whitened residual gradients.
-
-        Returns
-        -------
-        log_w : ndarray, shape (n_samples, n_components)
-        grad : ndarray, shape (n_samples, n_components, n_dims)
-            ``d/dx log N_k = -Sigma_x^-1 (x - mu_x)``.
-        """
+    @cached_property
+    def _gmr_terms(self) -> tuple[np.ndarray, ...]:
+        """``A (K,d,d), b (K,d), L^-1 (K,d,d), mu_x (K,d), log c (K,)`` of eq. 9, computed once."""
         d = self.n_dims
+        A, b = self.linear_systems()
         L = np.linalg.cholesky(self.covariances[:, :d, :d])
-        diff = X[:, None, :] - self.means[None, :, :d]  # (n, K, d)
-        # Solve L z = diff for every component without forming inverses.
-        z = np.linalg.solve(L[None], diff[..., None])[..., 0]
         log_det = 2.0 * np.log(np.diagonal(L, axis1=1, axis2=2)).sum(axis=1)
-        log_w = (np.log(self.priors) - 0.5 * (d * math.log(2 * math.pi) + log_det))[None] \
-            - 0.5 * np.sum(z * z, axis=2)
-        grad = -np.linalg.solve(np.transpose(L, (0, 2, 1))[None], z[..., None])[..., 0]
-        return log_w, grad
+        log_c = np.log(self.priors) - 0.5 * (d * math.log(2 * math.pi) + log_det)
+        return A, b, np.linalg.inv(L), self.means[:, :d].copy(), log_c
+
+    def _weights(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Responsibilities ``h`` (n, K) in log space and whitened residuals ``z`` (n, K, d)."""
+        _, _, Linv, mu, log_c = self._gmr_terms
+        z = np.einsum("kij,nkj->nki", Linv, X[:, None, :] - mu[None])
+        log_w = log_c[None] - 0.5 * np.einsum("nki,nki->nk", z, z)
+        return np.exp(log_w - logsumexp(log_w, axis=1, keepdims=True)), z
 
     def responsibilities(self, X) -> np.ndarray:
         """Activation weights ``h_k(xi)`` (eq. 9), computed in log space.
@@ -161,16 +159,16 @@ class GMM:
         -------
         H : ndarray, shape (n_samples, n_components)
         """
-        X = self._check_positions(X)
-        log_w, _ = self._position_log_densities(X)
-        return np.exp(log_w - logsumexp(log_w, axis=1, keepdims=True))
+        return self._weights(self._check_positions(X))[0]
 
-    def velocity(self, X) -> np.ndarray:
+    def velocity(self, X, validate: bool = True) -> np.ndarray:
         """GMR velocity ``f(xi)`` (eq. 9).
 
         Parameters
         ----------
         X : array_like, shape (n_samples, n_dims)
+        validate : bool
+            ``False`` skips the input checks (hot loops that already hold a float array).
 
         Returns
         -------
@@ -185,14 +183,12 @@ class GMM:
         >>> m.velocity([[1.0], [3.0]]).ravel().tolist()
         [-2.0, -6.0]
         """
-        X = self._check_positions(X)
-        A, b = self.linear_systems()
-        log_w, _ = self._position_log_densities(X)
-        H = np.exp(log_w - logsumexp(log_w, axis=1, keepdims=True))
-        F = np.einsum("kij,nj->nki", A, X) + b[None]  # (n, K, d)
-        return np.einsum("nk,nki->ni", H, F)
+        X = self._check_positions(X) if validate else X
+        A, b = self._gmr_terms[:2]
+        H, _ = self._weights(X)
+        return np.einsum("kij,nkj->ni", A, H[:, :, None] * X[:, None, :]) + H @ b
 
-    def jacobian(self, X) -> np.ndarray:
+    def jacobian(self, X, validate: bool = True) -> np.ndarray:
         """Analytic Jacobian ``df/dxi`` of the GMR velocity.
 
         ``J = sum_k h_k A_k + sum_k (A_k xi + b_k) h_k (g_k - sum_j h_j g_j)^T`` with
@@ -201,15 +197,17 @@ class GMM:
         Parameters
         ----------
         X : array_like, shape (n_samples, n_dims)
+        validate : bool
+            ``False`` skips the input checks.
 
         Returns
         -------
         J : ndarray, shape (n_samples, n_dims, n_dims)
         """
-        X = self._check_positions(X)
-        A, b = self.linear_systems()
-        log_w, grad = self._position_log_densities(X)
-        H = np.exp(log_w - logsumexp(log_w, axis=1, keepdims=True))
+        X = self._check_positions(X) if validate else X
+        A, b, Linv = self._gmr_terms[:3]
+        H, z = self._weights(X)
+        grad = -np.einsum("kji,nkj->nki", Linv, z)  # -Sigma_x^-1 (x - mu) = -L^-T z
         F = np.einsum("kij,nj->nki", A, X) + b[None]
         g_bar = np.einsum("nk,nkj->nj", H, grad)
         dH = H[..., None] * (grad - g_bar[:, None, :])  # (n, K, d)

@@ -15,6 +15,8 @@ from typing import Any
 from .exceptions import InputError, ProblemFileError
 
 OBJECTIVE_KINDS = ("em", "likelihood", "mse", "direction")
+ENCODINGS = ("minors", "cholesky")
+SOLVERS = ("ipopt", "ipopt-lbfgs", "sqp")
 
 
 @dataclass(frozen=True)
@@ -72,11 +74,24 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "k_range": Key((list,), None, _k_range),
         "seed": Key((int,), 0),
         "reg_covar": Key(NUMBER, 1e-6, _nonneg),
+        "n_starts": Key((int,), 1, _positive_int),
     },
     "objective": {
         "kind": Key((str,), "em", _one_of(OBJECTIVE_KINDS)),
     },
+    "constraints": {
+        "margin": Key(NUMBER, None, _nonneg),
+        "encoding": Key((str,), "minors", _one_of(ENCODINGS)),
+    },
+    "solver": {
+        "name": Key((str,), "ipopt", _one_of(SOLVERS)),
+        "strict": Key((bool,), False),
+    },
+    # pass-through option tables: any key, scalar values (checked in _check_passthrough)
+    "solver.ipopt": {},
+    "solver.sqp": {},
 }
+PASSTHROUGH = ("solver.ipopt", "solver.sqp")
 
 
 @dataclass
@@ -85,6 +100,7 @@ class ProblemSpec:
 
     path: Path
     sections: dict[str, dict[str, Any]] = field(default_factory=dict)
+    raw_sections: tuple = ()  # the sections the file itself wrote
 
     def __getitem__(self, section: str) -> dict[str, Any]:
         return self.sections[section]
@@ -142,10 +158,13 @@ def parse_problem(path) -> ProblemSpec:
                 f"{path}: unknown section [{name}]{_suggest(name, SCHEMA)}; "
                 f"expected one of {', '.join('[' + s + ']' for s in SCHEMA)}"
             )
-    spec = ProblemSpec(path)
+    spec = ProblemSpec(path, raw_sections=tuple(sections))
     for sec_name, keys in SCHEMA.items():
         given = sections.get(sec_name, {})
         values = {}
+        if sec_name in PASSTHROUGH:
+            spec.sections[sec_name] = _check_passthrough(path, sec_name, given)
+            continue
         for key, value in given.items():
             if key not in keys:
                 raise ProblemFileError(
@@ -172,6 +191,15 @@ def parse_problem(path) -> ProblemSpec:
     return spec
 
 
+def _check_passthrough(path: Path, section: str, given: dict) -> dict:
+    for key, value in given.items():
+        if not isinstance(value, (str, int, float, bool)):
+            raise ProblemFileError(
+                f"{path}: [{section}] {key}: expected a string, number or true/false, got {value!r}"
+            )
+    return dict(given)
+
+
 def _check_consistency(spec: ProblemSpec) -> None:
     path, data, model = spec.path, spec["data"], spec["model"]
     if data["source"] is None:
@@ -181,6 +209,17 @@ def _check_consistency(spec: ProblemSpec) -> None:
     if data["source"] in ("npz", "csv") and not data["path"]:
         raise ProblemFileError(
             f"{path}: [data] path: expected a file path for source {data['source']!r}"
+        )
+    solver = spec["solver"]["name"]
+    for section in PASSTHROUGH:
+        if spec[section] and not solver.startswith(section.split(".")[1]):
+            raise ProblemFileError(
+                f"{path}: [{section}] is given but [solver] name is {solver!r}"
+            )
+    if spec["objective"]["kind"] == "em" and any(
+            k in spec.raw_sections for k in ("constraints", "solver", *PASSTHROUGH)):
+        raise ProblemFileError(
+            f"{path}: [objective] kind 'em' (unconstrained GMR) takes no [constraints] or [solver]"
         )
     if (model["n_components"] is None) == (model["k_range"] is None):
         raise ProblemFileError(

@@ -1,0 +1,132 @@
+"""SEDS-Likelihood and SEDS-MSE on the 30 LASA shapes under protocol P1.
+
+Per shape and objective: K = 6 (one solve, and the best of ``--starts`` EM seeds) and K by BIC
+(likelihood: SEDS BIC over K = 1..10; MSE: K from the EM BIC); eq. 23, iterations, parameter
+count, wall time including the symbolic build, and the verification verdict of every model.
+Unconstrained GMR at the same K is in the same table.
+
+Usage: python benchmarks/bench_seds.py [--shapes Angle Sine] [--starts 3] [--no-sweep] [--no-write]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+
+from _common import ROOT, header, summary, table, write_section
+from seds_casadi.data import lasa_names, load_lasa, protocol_p1
+from seds_casadi.init import fit_em
+from seds_casadi.metrics import eq23
+from seds_casadi.model import parameter_count
+from seds_casadi.selection import fit_seds
+from seds_casadi.solve import DEFAULT_MARGIN
+from seds_casadi.verify import verify
+
+RAW = ROOT / "benchmarks" / "results" / "bench_seds.json"
+
+
+def one(demos, objective, **kwargs):
+    t0 = time.perf_counter()
+    out = fit_seds(demos.X, demos.Xd, demos.target, objective=objective, **kwargs)
+    wall = time.perf_counter() - t0
+    model = out.result.model
+    rep = verify(model, demos, margin=kwargs.get("margin", DEFAULT_MARGIN), rollouts=False)
+    return {"K": model.n_components, "e": eq23(demos.Xd, model.velocity(demos.X)),
+            "iters": int(out.result.iterations), "status": out.result.status, "wall_s": wall,
+            "build_s": float(sum(out.build_s.values())),
+            "n_p": parameter_count(model.n_components, model.n_dims, objective),
+            "certified": bool(rep.certified), "k_edge": out.k_at_range_edge}
+
+
+def gmr(demos, K):
+    m = fit_em(demos.X, demos.Xd, K, random_state=0)
+    return {"e": eq23(demos.Xd, m.velocity(demos.X)),
+            "certified": bool(verify(m, demos, rollouts=False).certified)}
+
+
+def run(shapes, starts, sweep):
+    rows = []
+    for i, name in enumerate(shapes):
+        demos = protocol_p1(load_lasa(name))
+        row = {"name": name, "n": demos.n_samples}
+        for obj in ("likelihood", "mse"):
+            row[f"{obj}_k6"] = one(demos, obj, n_components=6)
+            if starts > 1:
+                row[f"{obj}_k6_starts"] = one(demos, obj, n_components=6, n_starts=starts)
+            if sweep:
+                row[f"{obj}_bic"] = one(demos, obj, k_range=(1, 10))
+                row[f"gmr_{obj}_bic"] = gmr(demos, row[f"{obj}_bic"]["K"])
+        row["gmr_k6"] = gmr(demos, 6)
+        rows.append(row)
+        msg = ", ".join(f"{k} e={v['e']:.3f}" for k, v in row.items() if isinstance(v, dict))
+        print(f"[{i + 1}/{len(shapes)}] {name}: {msg}", flush=True)
+    return rows
+
+
+def verdict(c):
+    return "certified" if c else "NOT certified"
+
+
+def render(rows, starts) -> str:
+    out = ["## SEDS on LASA, protocol P1", "", header(), "",
+           "e = eq. 23 averaged over the training points; wall = training wall time per shape in "
+           "seconds including the symbolic build (and, for the sweep, all ten K); iters = solver "
+           "iterations of the chosen solve; n_p = free parameters (DESIGN.md section 1); verdict = "
+           "the verification module's Theorem 1 certificate. GMR = unconstrained EM at the same K.",
+           ""]
+    configs = [("k6", "K = 6, one solve")]
+    if any("likelihood_k6_starts" in r for r in rows):
+        configs.append(("k6_starts", f"K = 6, best of {starts} EM seeds"))
+    if any("likelihood_bic" in r for r in rows):
+        configs.append(("bic", "K by BIC over 1..10"))
+    for key, label in configs:
+        for obj in ("likelihood", "mse"):
+            col = f"{obj}_{key}"
+            gkey = "gmr_k6" if key != "bic" else f"gmr_{obj}_bic"
+            body = [[r["name"], r[col]["K"], r[col]["n_p"], r[col]["e"], r[gkey]["e"],
+                     r[col]["iters"], r[col]["status"], f"{r[col]['build_s']:.2f}",
+                     f"{r[col]['wall_s']:.2f}", verdict(r[col]["certified"]),
+                     verdict(r[gkey]["certified"])] for r in rows]
+            out += [f"### SEDS-{'Likelihood' if obj == 'likelihood' else 'MSE'}, {label}", "",
+                    table(["shape", "K", "n_p", "e SEDS", "e GMR", "iters", "status", "build [s]",
+                           "wall [s]", "SEDS verdict", "GMR verdict"], body), ""]
+            for subset_label, subset in (
+                    ("all 30 shapes", rows),
+                    ("26 single motions", [r for r in rows if not r["name"].startswith("Multi")])):
+                if not subset:
+                    continue
+                e = summary(r[col]["e"] for r in subset)
+                g = summary(r[gkey]["e"] for r in subset)
+                w = summary(r[col]["wall_s"] for r in subset)
+                n_cert = sum(r[col]["certified"] for r in subset)
+                out.append(
+                    f"- {subset_label}: SEDS e mean {e['mean']:.3f}, median {e['median']:.3f}, "
+                    f"range [{e['min']:.3f}, {e['max']:.3f}]; GMR e mean {g['mean']:.3f}, median "
+                    f"{g['median']:.3f}; wall median {w['median']:.2f} s (max {w['max']:.2f} s); "
+                    f"certified {n_cert}/{len(subset)}.")
+            if key == "bic":
+                n_edge = sum(r[col]["k_edge"] for r in rows)
+                out.append(f"- K at the top of the range (10) for {n_edge} shapes.")
+            out.append("")
+    return "\n".join(out)
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--shapes", nargs="*", default=None)
+    parser.add_argument("--starts", type=int, default=3)
+    parser.add_argument("--no-sweep", action="store_true")
+    parser.add_argument("--no-write", action="store_true")
+    args = parser.parse_args()
+    rows = run(args.shapes or lasa_names(), args.starts, not args.no_sweep)
+    text = render(rows, args.starts)
+    print(text)
+    if not args.no_write and not args.shapes:
+        RAW.parent.mkdir(exist_ok=True)
+        RAW.write_text(json.dumps(rows, indent=1, default=float))
+        write_section("bench_seds", text)
+
+
+if __name__ == "__main__":
+    main()

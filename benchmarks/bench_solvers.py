@@ -1,0 +1,125 @@
+"""Solver benchmark: Ipopt exact / limited-memory / SQP on LASA shapes (protocol P1, K = 6).
+
+Writes its section of docs/benchmarks.md between the bench_solvers markers and prints it.
+
+    /tmp/venv/bin/python benchmarks/bench_solvers.py [--shapes Angle CShape Sine] [--repeats 1]
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import os
+import platform
+import statistics
+import time
+import warnings
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+from seds_casadi.data import load_lasa, protocol_p1
+from seds_casadi.init import fit_em, stabilize
+from seds_casadi.metrics import eq23
+from seds_casadi.problem import build_problem
+from seds_casadi.solve import DEFAULT_MARGIN, SolverWarning, solve
+
+START, END = "<!-- bench_solvers:start -->", "<!-- bench_solvers:end -->"
+DOC = Path(__file__).resolve().parents[1] / "docs" / "benchmarks.md"
+
+
+def cpu_model() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown"
+
+
+def run_one(shape: str, solver: str, objective: str, K: int, repeats: int) -> dict:
+    demos = protocol_p1(load_lasa(shape))
+    X, Xd = demos.X, demos.Xd
+    guess = stabilize(fit_em(X, Xd, K, attractor=demos.target, random_state=0),
+                      margin=DEFAULT_MARGIN)
+    rows = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        problem = build_problem(K, 2, X.shape[0], objective=objective)
+        t_sym = time.perf_counter() - t0
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", SolverWarning)
+            res = solve(X, Xd, demos.target, guess, objective=objective, solver=solver,
+                        problem=problem)
+        t = res.timings
+        ip = t.get("ipopt", {})
+        rows.append({
+            "build": t_sym + t["build_s"], "solve": t["solve_s"], "iters": res.iterations,
+            "f": t.get("nlp_f", 0.0) + t.get("nlp_fg", 0.0),
+            "grad": t.get("nlp_grad_f", 0.0) + t.get("nlp_jac_g", 0.0) + t.get("nlp_jac_fg", 0.0),
+            "hess": t.get("nlp_hess_l", 0.0),
+            "lin": ip.get("LinearSystemFactorization", 0.0) + ip.get("LinearSystemBackSolve", 0.0)
+            if ip else float("nan"),
+            "status": res.status, "eq23": eq23(Xd, res.model.velocity(X)),
+            "obj": res.objective_value, "n": X.shape[0],
+        })
+    med = {k: statistics.median(r[k] for r in rows) for k in rows[0]
+           if isinstance(rows[0][k], float) and k != "eq23"}
+    return {**rows[-1], **med}
+
+
+def main(argv=None) -> str:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--shapes", nargs="+", default=["Angle", "CShape", "Sine"])
+    ap.add_argument("--solvers", nargs="+", default=["ipopt", "ipopt-lbfgs", "sqp"])
+    ap.add_argument("--objective", default="likelihood")
+    ap.add_argument("--K", type=int, default=6)
+    ap.add_argument("--repeats", type=int, default=1)
+    ap.add_argument("--no-write", action="store_true")
+    args = ap.parse_args(argv)
+    lines = [
+        "## Solvers (benchmarks/bench_solvers.py)",
+        "",
+        f"Date {datetime.date.today().isoformat()}; machine: {os.cpu_count()} cores "
+        f"(shared), {cpu_model()}; Python {platform.python_version()}, casadi "
+        f"{ca.__version__}, numpy {np.__version__}.",
+        f"Protocol P1, K = {args.K}, objective {args.objective}, margin {DEFAULT_MARGIN:g} 1/s, "
+        f"initial guess Algorithm 1 (EM seed 0); median of {args.repeats} run(s). "
+        "build = symbolic problem + solver construction; solve = wall time of the solver "
+        "call; f / grad / Hessian = CasADi `t_wall_nlp_*` totals (grad includes the "
+        "constraint Jacobian); lin. = Ipopt's LinearSystemFactorization + BackSolve.",
+        "",
+        "| shape | T | solver | status | iters | build s | solve s | f s | grad s | Hessian s "
+        "| lin. s | objective | eq. 23 |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for shape in args.shapes:
+        for solver in args.solvers:
+            r = run_one(shape, solver, args.objective, args.K, args.repeats)
+            lines.append(
+                f"| {shape} | {r['n']} | {solver} | {r['status']} | {r['iters']} | "
+                f"{r['build']:.3f} | {r['solve']:.3f} | {r['f']:.3f} | {r['grad']:.3f} | "
+                f"{r['hess']:.3f} | {r['lin']:.3f} | {r['obj']:.4f} | {r['eq23']:.3f} |"
+            )
+            print(lines[-1], flush=True)
+    lines.append("")
+    section = "\n".join(lines)
+    if not args.no_write:
+        DOC.parent.mkdir(parents=True, exist_ok=True)
+        text = DOC.read_text() if DOC.exists() else "# Benchmarks\n"
+        block = f"{START}\n{section}\n{END}"
+        if START in text and END in text:
+            head, rest = text.split(START, 1)
+            text = head + block + rest.split(END, 1)[1]
+        else:
+            text = text.rstrip("\n") + "\n\n" + block + "\n"
+        tmp = DOC.with_name(DOC.name + ".part")
+        tmp.write_text(text)
+        tmp.replace(DOC)
+    return section
+
+
+if __name__ == "__main__":
+    main()

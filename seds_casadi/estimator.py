@@ -1,0 +1,177 @@
+"""``SEDS``: a scikit-learn style estimator of globally stable dynamical systems.
+
+>>> from seds_casadi.estimator import SEDS
+>>> SEDS(n_components=3).get_params()["objective"]
+'likelihood'
+"""
+
+from __future__ import annotations
+
+import inspect
+
+import numpy as np
+
+from ._checks import as_array
+from ._io import progress
+from .data import Demos
+from .exceptions import InputError, NotCertifiedError
+from .init import DEFAULT_REG_COVAR
+from .model import GMM
+from .parametrize import OBJECTIVES
+from .solve import DEFAULT_MARGIN
+
+
+class SEDS:
+    """Stable Estimator of Dynamical Systems (paper Sections IV-V).
+
+    Parameters
+    ----------
+    n_components : int or "bic"
+        ``K``; ``"bic"`` chooses it over ``k_range`` (eq. 22).
+    objective : {"likelihood", "mse", "direction"}
+    k_range : tuple of int
+        Inclusive ``(k_min, k_max)`` for ``n_components="bic"``.
+    n_starts : int
+        EM seeds tried; the best certified result is kept.
+    margin : float
+        Required ``-lambda_max(A_k + A_k^T)`` in 1/time of the data.
+    encoding : {"minors", "cholesky"}
+        Stability constraint encoding (docs/theory.md).
+    solver : {"ipopt", "ipopt-lbfgs", "sqp"}
+    solver_options : dict, optional
+        Passed to the solver plugin.
+    random_state : int
+        First EM seed.
+    require_certified : bool
+        Raise :class:`~seds_casadi.exceptions.NotCertifiedError` if verification refuses the model.
+    verbose : bool
+        Progress lines on stderr.
+
+    Attributes
+    ----------
+    model_ : GMM
+    solve_result_ : SolveResult
+    fit_outcome_ : FitOutcome
+        Starts, BIC curve, build times.
+    verification_ : VerificationReport
+    n_components_ : int
+    """
+
+    def __init__(self, n_components=6, objective: str = "likelihood", *, k_range=(1, 10),
+                 n_starts: int = 1, margin: float = DEFAULT_MARGIN, encoding: str = "minors",
+                 solver: str = "ipopt", solver_options: dict | None = None, random_state: int = 0,
+                 reg_covar: float = DEFAULT_REG_COVAR, require_certified: bool = True,
+                 verbose: bool = False):
+        self.n_components = n_components
+        self.objective = objective
+        self.k_range = k_range
+        self.n_starts = n_starts
+        self.margin = margin
+        self.encoding = encoding
+        self.solver = solver
+        self.solver_options = solver_options
+        self.random_state = random_state
+        self.reg_covar = reg_covar
+        self.require_certified = require_certified
+        self.verbose = verbose
+
+    # scikit-learn's parameter protocol, without depending on BaseEstimator
+    @classmethod
+    def _param_names(cls) -> list[str]:
+        return [p for p in inspect.signature(cls.__init__).parameters if p != "self"]
+
+    def get_params(self, deep: bool = True) -> dict:
+        return {name: getattr(self, name) for name in self._param_names()}
+
+    def set_params(self, **params) -> SEDS:
+        for name, value in params.items():
+            if name not in self._param_names():
+                raise InputError(f"Unknown parameter {name!r} for SEDS; expected one of "
+                                 f"{', '.join(self._param_names())}")
+            setattr(self, name, value)
+        return self
+
+    def __repr__(self) -> str:
+        defaults = {p.name: p.default for p in inspect.signature(type(self).__init__).parameters.values()}
+        changed = [f"{k}={v!r}" for k, v in self.get_params().items() if defaults.get(k) != v]
+        return f"SEDS({', '.join(changed)})"
+
+    def _check_params(self) -> None:
+        if self.objective not in OBJECTIVES:
+            raise InputError(f"Expected objective 'likelihood', 'mse' or 'direction', got "
+                             f"{self.objective!r}")
+        if self.n_components != "bic" and (isinstance(self.n_components, bool)
+                                           or not isinstance(self.n_components, (int, np.integer))
+                                           or self.n_components < 1):
+            raise InputError(f"Expected n_components as an integer >= 1 or 'bic', got "
+                             f"{self.n_components!r}")
+
+    def fit(self, X, Xd=None, attractor=None) -> SEDS:
+        """Learn the model.
+
+        Parameters
+        ----------
+        X : Demos or array_like, shape (n_samples, n_dims)
+            Demonstrations, or pooled positions.
+        Xd : array_like, shape (n_samples, n_dims), optional
+            Pooled velocities (required unless ``X`` is a ``Demos``).
+        attractor : array_like, shape (n_dims,), optional
+            The target; defaults to ``Demos.target`` or the origin.
+
+        Returns
+        -------
+        self
+        """
+        from .selection import fit_seds
+        from .verify import verify
+
+        self._check_params()
+        demos = X if isinstance(X, Demos) else None
+        if demos is not None:
+            if Xd is not None:
+                raise InputError("Expected Xd=None when X is a Demos container")
+            X, Xd = demos.X, demos.Xd
+            attractor = demos.target if attractor is None else attractor
+        elif Xd is None:
+            raise InputError("Expected Xd (velocities) with X, or a Demos container")
+        X = as_array("X", X, 2, "(n_samples, n_dims)")
+        Xd = as_array("Xd", Xd, 2, f"({X.shape[0]}, {X.shape[1]})")
+        if Xd.shape != X.shape:
+            raise InputError(f"Expected Xd with shape {X.shape} like X, got {Xd.shape}")
+        d = X.shape[1]
+        attractor = np.zeros(d) if attractor is None else as_array("attractor", attractor, 1, f"({d},)")
+        if attractor.shape != (d,):
+            raise InputError(f"Expected attractor with shape ({d},), got {attractor.shape}")
+        k = None if self.n_components == "bic" else int(self.n_components)
+        outcome = fit_seds(X, Xd, attractor, n_components=k,
+                           k_range=tuple(self.k_range) if k is None else None,
+                           objective=self.objective, n_starts=self.n_starts, seed=self.random_state,
+                           margin=self.margin, encoding=self.encoding, solver=self.solver,
+                           solver_options=self.solver_options, reg_covar=self.reg_covar,
+                           log=progress if self.verbose else (lambda _: None))
+        report = verify(outcome.result.model, demos, margin=self.margin)
+        if self.require_certified and not report.certified:
+            raise NotCertifiedError(f"verification refused the learned model: {report.statement}")
+        self.fit_outcome_ = outcome
+        self.solve_result_ = outcome.result
+        self.verification_ = report
+        self.n_components_ = outcome.n_components
+        self.model_ = GMM(outcome.result.model.priors, outcome.result.model.means,
+                          outcome.result.model.covariances, outcome.result.model.attractor,
+                          dict(outcome.result.model.meta, verification=report.statement))
+        return self
+
+    def predict(self, X) -> np.ndarray:
+        """Velocity ``f(xi)`` of the learned model.
+
+        Parameters
+        ----------
+        X : array_like, shape (n_samples, n_dims)
+
+        Returns
+        -------
+        Xd : ndarray, shape (n_samples, n_dims)
+        """
+        if not hasattr(self, "model_"):
+            raise InputError("This SEDS instance is not fitted yet; call fit first")
+        return self.model_.velocity(X)

@@ -1,0 +1,330 @@
+"""Decision vector ``theta`` <-> GMM, scaling, and the LMI-free stability encodings.
+
+Per component ``k`` (all in scaled units, see :class:`Scaling`) the model is written as
+
+- priors ``pi = softmax(w)`` with the last logit fixed at 0 (``K - 1`` free logits);
+- ``mu_x`` free (``d`` values);
+- ``Sigma_x = L_x L_x^T + floor I`` with ``L_x`` lower triangular (``d (d + 1) / 2``);
+- the regression matrix ``A_k`` itself (``d^2`` values, encoding ``"minors"``), or
+  ``A_k = -(L_a L_a^T + (margin + delta) / 2 I) + (S - S^T)`` (encoding ``"cholesky"``,
+  stable by construction);
+- likelihood only: the conditional (residual) covariance
+  ``Sigma_r = L_r L_r^T + floor I``.
+
+The joint covariance is then ``[[Sigma_x, Sigma_x A^T], [A Sigma_x, A Sigma_x A^T + Sigma_r]]``
+(SPD because ``Sigma_x`` and its Schur complement ``Sigma_r`` are) and condition (a) is
+eliminated by ``mu_xd = A (mu_x - xi*)``, so ``A_k = Sigma_xd,x Sigma_x^-1`` exactly.  The
+counts match DESIGN.md section 1 (one logit fewer, the softmax gauge being removed).
+See docs/theory.md for the derivation.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cache
+
+import numpy as np
+
+from .exceptions import InputError
+from .model import GMM
+
+ENCODINGS = ("minors", "cholesky")
+OBJECTIVES = ("likelihood", "mse", "direction")
+
+
+def _ntri(d: int) -> int:
+    return d * (d + 1) // 2
+
+
+@cache
+def _tril_index(d: int) -> tuple[tuple[int, int], ...]:
+    return tuple((i, j) for i in range(d) for j in range(i + 1))
+
+
+@cache
+def _strict_tril_index(d: int) -> tuple[tuple[int, int], ...]:
+    return tuple((i, j) for i in range(d) for j in range(i))
+
+
+@dataclass(frozen=True)
+class Layout:
+    """Index map of the decision vector ``theta``.
+
+    ``theta = [w (K - 1), then per component: mu_x (d), L_x (d(d+1)/2), A-part (d^2),
+    L_r (d(d+1)/2, likelihood only)]``.
+    """
+
+    n_components: int
+    n_dims: int
+    objective: str
+    encoding: str
+
+    def __post_init__(self):
+        if self.objective not in OBJECTIVES:
+            raise InputError(f"Expected objective in {OBJECTIVES}, got {self.objective!r}")
+        if self.encoding not in ENCODINGS:
+            raise InputError(f"Expected encoding in {ENCODINGS}, got {self.encoding!r}")
+
+    @property
+    def has_residual(self) -> bool:
+        """Whether ``Sigma_r`` (hence ``Sigma_xd``) is a decision variable."""
+        return self.objective == "likelihood"
+
+    @property
+    def per_component(self) -> int:
+        d = self.n_dims
+        return d + _ntri(d) + d * d + (_ntri(d) if self.has_residual else 0)
+
+    @property
+    def size(self) -> int:
+        """Length of ``theta``."""
+        return self.n_components - 1 + self.n_components * self.per_component
+
+    def component_slices(self, k: int) -> dict[str, slice]:
+        """Slices of component ``k``'s blocks in ``theta``."""
+        d = self.n_dims
+        start = self.n_components - 1 + k * self.per_component
+        out = {}
+        for name, length in (("mu", d), ("lx", _ntri(d)), ("a", d * d),
+                             ("lr", _ntri(d) if self.has_residual else 0)):
+            out[name] = slice(start, start + length)
+            start += length
+        return out
+
+
+# ----------------------------------------------------------------- generic algebra
+def np_zeros(n: int, m: int) -> np.ndarray:
+    """``numpy.zeros((n, m))`` with CasADi's ``zeros(n, m)`` signature."""
+    return np.zeros((n, m))
+
+
+def lower_from_vec(v, d: int, zeros):
+    """Lower-triangular ``d x d`` matrix from its row-major entries (numpy or CasADi)."""
+    L = zeros(d, d)
+    for idx, (i, j) in enumerate(_tril_index(d)):
+        L[i, j] = v[idx]
+    return L
+
+
+def leading_minors(M, d: int) -> list:
+    """Leading principal minors ``det M[:j, :j]``, ``j = 1..d``, as polynomials.
+
+    Laplace expansion along the first row with memoisation over column subsets, so the
+    minors stay polynomial (smooth everywhere, unlike pivot ratios) at ``O(d 2^d)`` terms.
+    Works for numpy arrays and CasADi SX/MX matrices alike.
+    """
+    memo: dict = {}
+
+    def det(row: int, cols: tuple[int, ...]):
+        if len(cols) == 1:
+            return M[row, cols[0]]
+        key = (row, cols)
+        if key not in memo:
+            total = 0
+            for pos, c in enumerate(cols):
+                term = M[row, c] * det(row + 1, cols[:pos] + cols[pos + 1:])
+                total = total + term if pos % 2 == 0 else total - term
+            memo[key] = total
+        return memo[key]
+
+    return [det(0, tuple(range(j))) for j in range(1, d + 1)]
+
+
+# ------------------------------------------------------------------------ scaling
+@dataclass(frozen=True)
+class Scaling:
+    """Positions ``(x - center) / pos``, velocities ``xd / vel``: one scalar each.
+
+    One scalar per quantity keeps the eigenvalues of ``A + A^T`` proportional
+    (``A_scaled = (pos / vel) A``), so a certificate in scaled units is one in user units.
+    """
+
+    center: np.ndarray
+    pos: float
+    vel: float
+
+    @classmethod
+    def from_data(cls, X: np.ndarray, Xd: np.ndarray, attractor: np.ndarray) -> Scaling:
+        """RMS per-axis distance to the attractor and RMS per-axis speed."""
+        d = X.shape[1]
+        pos = float(np.sqrt(np.mean(np.sum((X - attractor) ** 2, axis=1)) / d))
+        vel = float(np.sqrt(np.mean(np.sum(Xd**2, axis=1)) / d))
+        return cls(np.asarray(attractor, float).copy(), pos if pos > 0 else 1.0,
+                   vel if vel > 0 else 1.0)
+
+    @property
+    def rate(self) -> float:
+        """Factor taking a rate (1/time) from user to scaled units: ``pos / vel``."""
+        return self.pos / self.vel
+
+    def data(self, X: np.ndarray, Xd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return (X - self.center) / self.pos, Xd / self.vel
+
+    def _diag(self, d: int, inverse: bool) -> np.ndarray:
+        s = np.concatenate([np.full(d, self.pos), np.full(d, self.vel)])
+        return 1.0 / s if inverse else s
+
+    def model_to_scaled(self, model: GMM) -> GMM:
+        d = model.n_dims
+        s = self._diag(d, inverse=True)
+        means = model.means.copy()
+        means[:, :d] -= self.center
+        return GMM(model.priors, means * s, model.covariances * np.outer(s, s)[None],
+                   (model.attractor - self.center) / self.pos, dict(model.meta))
+
+    def model_to_user(self, model: GMM) -> GMM:
+        d = model.n_dims
+        s = self._diag(d, inverse=False)
+        means = model.means * s
+        means[:, :d] += self.center
+        cov = model.covariances * np.outer(s, s)[None]
+        cov = 0.5 * (cov + np.transpose(cov, (0, 2, 1)))
+        return GMM(model.priors, means, cov, model.attractor * self.pos + self.center,
+                   dict(model.meta))
+
+
+# ------------------------------------------------------------- numpy (un)packing
+def _chol_floor(S: np.ndarray, floor: float, what: str) -> tuple[np.ndarray, bool]:
+    """``L`` with ``L L^T = S - floor I``; eigenvalues clipped (and reported) if needed."""
+    R = S - floor * np.eye(S.shape[0])
+    R = 0.5 * (R + R.T)
+    try:
+        return np.linalg.cholesky(R), False
+    except np.linalg.LinAlgError:
+        w, V = np.linalg.eigh(R)
+        w = np.maximum(w, 1e-3 * floor)
+        return np.linalg.cholesky((V * w) @ V.T), True
+
+
+def theta_from_model(model: GMM, layout: Layout, floor: float, margin: float,
+                     delta: float) -> tuple[np.ndarray, list[str]]:
+    """Decision vector of a model given in scaled units (attractor as stored in it).
+
+    Parameters
+    ----------
+    model : GMM
+        In scaled units.
+    floor, margin, delta : float
+        Covariance floor, stability margin and minor floor, in scaled units.
+
+    Returns
+    -------
+    theta : ndarray, shape (layout.size,)
+    adjusted : list of str
+        Blocks that had to be projected (covariance below the floor, ...).
+    """
+    K, d = layout.n_components, layout.n_dims
+    theta = np.zeros(layout.size)
+    adjusted = []
+    logp = np.log(model.priors)
+    theta[:K - 1] = logp[:-1] - logp[-1]
+    A_all, _ = model.linear_systems()
+    tri = _tril_index(d)
+    for k in range(K):
+        sl = layout.component_slices(k)
+        cov = model.covariances[k]
+        sx = cov[:d, :d]
+        theta[sl["mu"]] = model.means[k, :d]
+        Lx, clipped = _chol_floor(sx, floor, "Sigma_x")
+        if clipped:
+            adjusted.append(f"Sigma_x[{k}] raised to the covariance floor")
+        theta[sl["lx"]] = [Lx[i, j] for i, j in tri]
+        A = A_all[k]
+        if layout.encoding == "minors":
+            theta[sl["a"]] = A.ravel()
+        else:
+            P = -0.5 * (A + A.T) - 0.5 * (margin + delta) * np.eye(d)
+            La, clipped = _chol_floor(P, 0.0, "A")
+            if clipped:
+                adjusted.append(f"A[{k}] symmetric part moved inside the margin")
+            W = 0.5 * (A - A.T)
+            theta[sl["a"]] = [La[i, j] for i, j in tri] + [W[i, j] for i, j in
+                                                             _strict_tril_index(d)]
+        if layout.has_residual:
+            sr = cov[d:, d:] - A @ sx @ A.T
+            Lr, clipped = _chol_floor(sr, floor, "Sigma_r")
+            if clipped:
+                adjusted.append(f"Sigma_r[{k}] raised to the covariance floor")
+            theta[sl["lr"]] = [Lr[i, j] for i, j in tri]
+    return theta, adjusted
+
+
+def blocks_from_theta(theta, layout: Layout, floor: float, margin: float, delta: float):
+    """Numpy ``(priors (K,), mu_x (K,d), Sigma_x (K,d,d), A (K,d,d), Sigma_r (K,d,d) | None)``."""
+    theta = np.asarray(theta, float).ravel()
+    if theta.shape != (layout.size,):
+        raise InputError(f"Expected theta with shape ({layout.size},), got {theta.shape}")
+    K, d = layout.n_components, layout.n_dims
+    w = np.concatenate([theta[:K - 1], [0.0]])
+    priors = np.exp(w - w.max())
+    priors /= priors.sum()
+    mu = np.empty((K, d))
+    sx = np.empty((K, d, d))
+    A = np.empty((K, d, d))
+    sr = np.empty((K, d, d)) if layout.has_residual else None
+    eye = np.eye(d)
+    for k in range(K):
+        sl = layout.component_slices(k)
+        mu[k] = theta[sl["mu"]]
+        Lx = lower_from_vec(theta[sl["lx"]], d, np_zeros)
+        sx[k] = Lx @ Lx.T + floor * eye
+        A[k] = a_matrix(theta[sl["a"]], d, layout.encoding, margin, delta, np_zeros)
+        if sr is not None:
+            Lr = lower_from_vec(theta[sl["lr"]], d, np_zeros)
+            sr[k] = Lr @ Lr.T + floor * eye
+    return priors, mu, sx, A, sr
+
+
+def a_matrix(v, d: int, encoding: str, margin, delta, zeros):
+    """``A_k`` from its block of ``theta`` (numpy or CasADi)."""
+    if encoding == "minors":
+        A = zeros(d, d)
+        for i in range(d):
+            for j in range(d):
+                A[i, j] = v[i * d + j]
+        return A
+    n = _ntri(d)
+    La = lower_from_vec(v[:n], d, zeros)
+    S = zeros(d, d)
+    for idx, (i, j) in enumerate(_strict_tril_index(d)):
+        S[i, j] = v[n + idx]
+    A = -(La @ La.T) + (S - S.T)
+    for i in range(d):
+        A[i, i] = A[i, i] - 0.5 * (margin + delta)
+    return A
+
+
+def model_from_blocks(priors, mu, sx, A, sr, attractor) -> GMM:
+    """Assemble the joint GMM (in the blocks' units) with ``mu_xd = A (mu_x - xi*)``."""
+    K, d = mu.shape
+    means = np.hstack([mu, np.einsum("kij,kj->ki", A, mu - attractor)])
+    cov = np.empty((K, 2 * d, 2 * d))
+    for k in range(K):
+        sdx = A[k] @ sx[k]
+        cov[k, :d, :d] = sx[k]
+        cov[k, d:, :d] = sdx
+        cov[k, :d, d:] = sdx.T
+        sdd = sdx @ A[k].T + sr[k]
+        cov[k, d:, d:] = 0.5 * (sdd + sdd.T)
+    return GMM(priors, means, cov, attractor)
+
+
+def residual_covariances(priors, mu, sx, A, X, Xd, attractor, floor: float) -> np.ndarray:
+    """``Sigma_r`` for MSE/direction models: responsibility-weighted residual covariance.
+
+    The objective does not use ``Sigma_xd``; this keeps a valid, meaningful density.
+    Shapes as in :func:`blocks_from_theta`; returns ``(K, d, d)``.
+    """
+    K, d = mu.shape
+    tmp = GMM(priors, np.hstack([mu, np.zeros((K, d))]),
+              np.stack([np.block([[sx[k], np.zeros((d, d))], [np.zeros((d, d)), np.eye(d)]])
+                        for k in range(K)]), attractor)
+    H = tmp.responsibilities(X)
+    out = np.empty((K, d, d))
+    for k in range(K):
+        R = Xd - (X - attractor) @ A[k].T
+        wk = H[:, k]
+        tot = wk.sum()
+        out[k] = (R.T * wk) @ R / tot if tot > 1e-300 else np.eye(d)
+        out[k] = 0.5 * (out[k] + out[k].T) + floor * np.eye(d)
+    return out

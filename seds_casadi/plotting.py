@@ -1,0 +1,192 @@
+"""Figures for verification reports: streamlines, demos and rollouts, Vdot sign maps, eigenvalues.
+
+Library code never calls ``plt.show``; figures are created with the object API on
+the Agg canvas and returned to the caller.  For ``d > 2`` the plots show the slice
+through the attractor in the first two coordinates.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from matplotlib.colors import ListedColormap
+from matplotlib.figure import Figure
+
+from .exceptions import InputError
+from .simulate import as_field
+
+
+def _planar(field, attractor, d: int):
+    """``g(P: (n, 2)) -> (n, 2)``: the field on the slice through ``attractor`` (first 2 axes)."""
+    f = as_field(field)
+    if d == 2:
+        return f
+    if d < 2:
+        raise InputError(f"Expected a field with n_dims >= 2 for a planar plot, got {d}")
+    base = np.asarray(attractor, float)
+
+    def g(P):
+        X = np.tile(base, (P.shape[0], 1))
+        X[:, :2] = P
+        return np.asarray(f(X))[:, :2]
+
+    return g
+
+
+def _check_extent(extent) -> tuple[float, float, float, float]:
+    ext = np.asarray(extent, float).ravel()
+    if ext.shape != (4,) or not np.all(np.isfinite(ext)) or ext[1] <= ext[0] or ext[3] <= ext[2]:
+        raise InputError(f"Expected extent (xmin, xmax, ymin, ymax) with min < max, got {extent!r}")
+    return tuple(float(v) for v in ext)
+
+
+def _grid(extent, n: int):
+    x0, x1, y0, y1 = extent
+    gx, gy = np.meshgrid(np.linspace(x0, x1, n), np.linspace(y0, y1, n))
+    return gx, gy, np.column_stack([gx.ravel(), gy.ravel()])
+
+
+def plot_streamlines(ax, field, extent, demos=None, rollouts=None, attractor=None,
+                     n_grid: int = 80, density: float = 1.2):
+    """Streamlines of ``field`` with optional demos (black) and rollouts (red) on ``ax``.
+
+    Parameters
+    ----------
+    ax : matplotlib Axes
+    field : GMM or callable ``(n, d) -> (n, d)``
+    extent : (xmin, xmax, ymin, ymax)
+    demos : Demos, optional
+    rollouts : RolloutResult or list of ndarray (n_steps, d), optional
+    attractor : array_like, shape (d,), optional
+        Marked with a star; needed for ``d > 2`` (slice point).
+    """
+    extent = _check_extent(extent)
+    d = getattr(field, "n_dims", None) or (len(attractor) if attractor is not None else 2)
+    att = np.zeros(d) if attractor is None else np.asarray(attractor, float)
+    g = _planar(field, att, d)
+    gx, gy, P = _grid(extent, n_grid)
+    with np.errstate(all="ignore"):
+        V = np.asarray(g(P), float)
+    U, W = V[:, 0].reshape(gx.shape), V[:, 1].reshape(gx.shape)
+    speed = np.hypot(U, W)
+    ok = np.isfinite(speed)
+    U, W = np.where(ok, U, 0.0), np.where(ok, W, 0.0)
+    ax.streamplot(gx, gy, U, W, color="0.55", density=density, linewidth=0.7, arrowsize=0.8)
+    if demos is not None:
+        for i, demo in enumerate(demos.demos):
+            ax.plot(demo.positions[:, 0], demo.positions[:, 1], "k-", lw=1.6,
+                    label="demos" if i == 0 else None)
+    if rollouts is not None:
+        paths = getattr(rollouts, "trajectories", rollouts)
+        for i, path in enumerate(paths):
+            path = np.asarray(path)
+            ax.plot(path[:, 0], path[:, 1], "-", color="tab:red", lw=1.0, alpha=0.8,
+                    label="rollouts" if i == 0 else None)
+            ax.plot(path[0, 0], path[0, 1], "o", color="tab:red", ms=2.5)
+    ax.plot(att[0], att[1], "*", color="gold", mec="k", ms=13, zorder=5, label="attractor")
+    ax.set_xlim(extent[0], extent[1])
+    ax.set_ylim(extent[2], extent[3])
+    ax.set_aspect("equal", adjustable="box")
+    ax.set_xlabel(r"$\xi_1$")
+    ax.set_ylabel(r"$\xi_2$")
+    return ax
+
+
+def plot_vdot_sign(ax, field, attractor, extent, n_grid: int = 200):
+    """Sign of ``Vdot = (xi - xi*)^T f(xi)`` on a grid: red where positive, blue where negative.
+
+    Parameters
+    ----------
+    ax : matplotlib Axes
+    field : GMM or callable
+    attractor : array_like, shape (d,)
+    extent : (xmin, xmax, ymin, ymax)
+    """
+    extent = _check_extent(extent)
+    att = np.asarray(attractor, float)
+    g = _planar(field, att, att.shape[0])
+    gx, gy, P = _grid(extent, n_grid)
+    with np.errstate(all="ignore"):
+        V = np.asarray(g(P), float)
+    vdot = np.sum((P - att[:2]) * V, axis=1).reshape(gx.shape)
+    sign = np.where(np.isfinite(vdot), np.sign(vdot), np.nan)
+    cmap = ListedColormap(["#4477aa", "#f7f7f7", "#cc3311"])
+    ax.imshow(sign, origin="lower", extent=extent, cmap=cmap, vmin=-1.5, vmax=1.5,
+              interpolation="nearest", aspect="equal")
+    ax.plot(att[0], att[1], "*", color="gold", mec="k", ms=13)
+    frac = float(np.mean(vdot > 0))
+    ax.set_title(f"sign of Vdot (red > 0: {100 * frac:.1f}% of grid)", fontsize=9)
+    ax.set_xlabel(r"$\xi_1$")
+    ax.set_ylabel(r"$\xi_2$")
+    return ax
+
+
+def extent_of(verification, which: str = "box") -> tuple[float, float, float, float]:
+    """Planar plot extent from a VerificationReport: ``"box"`` (sample box) or ``"data"``."""
+    lo = np.asarray(verification.extent[f"{which}_lo"], float)
+    hi = np.asarray(verification.extent[f"{which}_hi"], float)
+    return float(lo[0]), float(hi[0]), float(lo[1]), float(hi[1])
+
+
+def figure_overview(field, verification, demos=None) -> Figure:
+    """Two panels: streamlines with demos and rollouts, and the Vdot sign map (sample box)."""
+    fig = Figure(figsize=(11, 5), layout="constrained")
+    ax1, ax2 = fig.subplots(1, 2)
+    ext = extent_of(verification, "box")
+    rr = verification.rollout_result
+    plot_streamlines(ax1, field, ext, demos=demos, rollouts=rr, attractor=verification.attractor)
+    for eq in verification.spurious_equilibria:
+        ax1.plot(eq["location"][0], eq["location"][1], "X", color="tab:purple", ms=10, mec="k")
+    ax1.set_title("streamlines, demos (black), rollouts (red), spurious equilibria (X)", fontsize=9)
+    ax1.legend(loc="lower right", fontsize=7)
+    plot_vdot_sign(ax2, field, verification.attractor, ext)
+    return fig
+
+
+def figure_eigenvalues(verification) -> Figure:
+    """Eigenvalues of every ``A_k`` in the complex plane and ``lambda_max(A_k + A_k^T)`` per k."""
+    fig = Figure(figsize=(10, 4), layout="constrained")
+    ax1, ax2 = fig.subplots(1, 2)
+    comps = verification.components
+    for c in comps:
+        eig = np.asarray(c["eig_A"], float)
+        ax1.plot(eig[:, 0], eig[:, 1], "o", label=f"k={c['k']}")
+    ax1.axvline(0.0, color="k", lw=0.8)
+    ax1.set_xlabel("Re")
+    ax1.set_ylabel("Im")
+    ax1.set_title("eigenvalues of A_k (Hurwitz: left of the line)", fontsize=9)
+    if comps:
+        ax1.legend(fontsize=7)
+        lam = [c["sym_eig_max"] for c in comps]
+        thr = [c["sym_eig_threshold"] for c in comps]
+        colors = ["tab:blue" if v <= t else "tab:red" for v, t in zip(lam, thr, strict=True)]
+        ax2.bar([c["k"] for c in comps], lam, color=colors)
+        ax2.axhline(0.0, color="k", lw=0.8)
+        ax2.axhline(-verification.settings["margin"], color="tab:green", ls="--", lw=0.8,
+                    label="-margin")
+        ax2.legend(fontsize=7)
+    ax2.set_xlabel("component k")
+    ax2.set_title(r"$\lambda_{max}(A_k + A_k^T)$ (condition b: red fails)", fontsize=9)
+    return fig
+
+
+def figure_counterexample(model, extent=(-4.0, 4.0, -4.0, 4.0), rollouts=None) -> Figure:
+    """The paper's Fig. 5: ``A^1 xi``, ``A^2 xi`` and the mixture, with the line ``xi2 = xi1``."""
+    from .simulate import GMRField
+
+    lin = GMRField(model)
+    fig = Figure(figsize=(13, 4.4), layout="constrained")
+    axes = fig.subplots(1, 3)
+    fields = [lambda X, A=lin.A[0]: X @ A.T, lambda X, A=lin.A[1]: X @ A.T, lin]
+    titles = [r"$\dot\xi = A^1 \xi$", r"$\dot\xi = A^2 \xi$",
+              r"$\dot\xi = h^1 A^1 \xi + h^2 A^2 \xi$"]
+    for ax, fld, title in zip(axes, fields, titles, strict=True):
+        plot_streamlines(ax, fld, extent, attractor=np.zeros(2), density=1.4)
+        ax.set_title(title)
+    axes[2].plot(extent[:2], extent[:2], "k-", lw=2.0, label=r"$\xi_2 = \xi_1$")
+    if rollouts is not None:
+        for path in getattr(rollouts, "trajectories", rollouts):
+            axes[2].plot(path[:, 0], path[:, 1], color="tab:red", lw=1.2)
+    axes[2].set_xlim(extent[0], extent[1])
+    axes[2].set_ylim(extent[2], extent[3])
+    axes[2].legend(loc="lower right", fontsize=8)
+    return fig

@@ -1,0 +1,370 @@
+"""The SEDS NLP: symbolic build once, solve many times.
+
+``build_problem`` writes the NLP for a size and structure ``(K, d, T, objective, encoding)``;
+the data (scaled positions and velocities, attractor) and the scaled margin are NLP
+parameters, so :meth:`SEDSProblem.solver` builds each solver once and it serves every data
+set of that size and every initial guess.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import json
+import os
+import shutil
+import tempfile
+import weakref
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from ._checks import check_positive_int
+from .exceptions import InputError
+from .objectives import (
+    component_terms,
+    feature_function,
+    gram_scatter,
+    n_features,
+    natural_parameters,
+    pair_weights,
+    sample_function,
+)
+from .parametrize import ENCODINGS, OBJECTIVES, Layout, Scaling
+
+DEFAULT_MARGIN = 1e-3
+"""Default stability margin ``-lambda_max(A_k + A_k^T)`` in user units (1/time).
+
+Small on purpose: it only has to keep certificates away from the boundary where
+round-off decides (LASA rates are ~0.1-10 1/s); a larger margin trades accuracy for speed.
+"""
+DEFAULT_DELTA = 1e-8
+"""Floor of the Sylvester minors of ``-(A + A^T) - margin I``, scaled units (rate^j)."""
+DEFAULT_COV_FLOOR = 1e-6
+"""Covariance floor added to ``L L^T`` (scaled units, i.e. relative to the data variance)."""
+SOLVERS = ("ipopt", "ipopt-lbfgs", "sqp")
+
+IPOPT_DEFAULTS = {
+    "tol": 1e-6,
+    "acceptable_tol": 1e-4,
+    "constr_viol_tol": 1e-10,
+    "max_iter": 500,
+    "mu_strategy": "monotone",  # adaptive stalled on LASA CShape (500 iterations)
+    "print_level": 0,
+    "file_print_level": 5,
+    "print_timing_statistics": "yes",
+    "sb": "yes",
+}
+SQP_DEFAULTS = {
+    "qpsol": "qpoases",
+    "qpsol_options": {"printLevel": "none", "error_on_fail": False},
+    "convexify_strategy": "regularize",
+    "max_iter": 200,
+    "tol_pr": 1e-9,
+    "tol_du": 1e-6,
+    "print_header": True,
+    "print_iteration": True,
+    "print_status": True,
+}
+
+
+class IterationRecorder(ca.Callback):
+    """Iteration callback: keeps the best feasible iterate (lowest objective).
+
+    An iterate is feasible when every minor is at least half of ``delta`` above zero
+    (``g >= lbg / 2``), which already implies condition (b) with the margin; the caller
+    re-checks the returned model in user units.
+    """
+
+    def __init__(self, nx: int, ng: int, np_: int, lbg: np.ndarray):
+        ca.Callback.__init__(self)
+        self.nx, self.ng, self.np_ = nx, ng, np_
+        self.threshold = 0.5 * lbg
+        self.reset()
+        self.construct("iteration_recorder", {})
+
+    def reset(self) -> None:
+        self.count = 0
+        self.best_f = np.inf
+        self.best_x: np.ndarray | None = None
+        self.best_iter = -1
+
+    def get_n_in(self):
+        return ca.nlpsol_n_out()
+
+    def get_n_out(self):
+        return 1
+
+    def get_name_in(self, i):
+        return ca.nlpsol_out(i)
+
+    def get_name_out(self, i):
+        return "ret"
+
+    def get_sparsity_in(self, i):
+        name = ca.nlpsol_out(i)
+        sizes = {"x": self.nx, "lam_x": self.nx, "g": self.ng, "lam_g": self.ng,
+                 "f": 1, "lam_p": self.np_}
+        return ca.Sparsity.dense(sizes[name], 1)
+
+    def eval(self, arg):
+        f = float(arg[1])
+        g = np.asarray(arg[2]).ravel()
+        if np.isfinite(f) and f < self.best_f and (g.size == 0 or np.all(g >= self.threshold)):
+            self.best_f = f
+            self.best_x = np.asarray(arg[0]).ravel().copy()
+            self.best_iter = self.count
+        self.count += 1
+        return [0]
+
+
+@dataclass
+class BuiltSolver:
+    """An ``nlpsol`` with its recorder and private log file (reused across solves)."""
+
+    kind: str
+    function: ca.Function
+    recorder: IterationRecorder
+    options: dict
+    build_s: float
+    log_file: str | None
+    header: str = ""
+    n_solves: int = 0
+
+
+@dataclass
+class SEDSProblem:
+    """A symbolic SEDS NLP with the data as parameters.
+
+    Attributes
+    ----------
+    layout : Layout
+        Decision-vector index map.
+    n_samples : int
+    margin : float
+        Stability margin in user units (scaled per data set: ``margin * pos / vel``).
+    delta, cov_floor : float
+        Minor floor and covariance floor (scaled units).
+    nlp : dict
+        ``x``, ``p``, ``f``, ``g`` (CasADi MX).
+    lbg, ubg : ndarray
+        Constraint bounds.
+    """
+
+    layout: Layout
+    n_samples: int
+    margin: float
+    delta: float
+    cov_floor: float
+    nlp: dict
+    lbg: np.ndarray
+    ubg: np.ndarray
+    eval_fg: ca.Function
+    hess_lag: ca.Function | None = None  # triu, for Ipopt
+    hess_full: ca.Function | None = None  # symmetric, for sqpmethod
+    _solvers: dict = field(default_factory=dict, repr=False)
+
+    @property
+    def objective(self) -> str:
+        return self.layout.objective
+
+    @property
+    def encoding(self) -> str:
+        return self.layout.encoding
+
+    @property
+    def n_variables(self) -> int:
+        """Length of the decision vector."""
+        return self.layout.size
+
+    def scaling(self, X: np.ndarray, Xd: np.ndarray, attractor: np.ndarray) -> Scaling:
+        """The scaling the problem applies to this data set."""
+        return Scaling.from_data(X, Xd, attractor)
+
+    def parameters(self, X: np.ndarray, Xd: np.ndarray, scaling: Scaling) -> np.ndarray:
+        """NLP parameter vector ``[vec X_s (d x T), vec Xd_s, xi*_s, margin_s]``.
+
+        Parameters
+        ----------
+        X, Xd : ndarray, shape (n_samples, n_dims)
+            User units.
+        """
+        T, d = self.n_samples, self.layout.n_dims
+        if X.shape != (T, d) or Xd.shape != (T, d):
+            raise InputError(
+                f"Expected X and Xd with shape ({T}, {d}) for this problem, got {X.shape} "
+                f"and {Xd.shape}"
+            )
+        Xs, Xds = scaling.data(X, Xd)
+        return np.concatenate([Xs.ravel(), Xds.ravel(), np.zeros(d),
+                               [self.margin * scaling.rate]])
+
+    def solver(self, solver: str = "ipopt", options: dict | None = None) -> BuiltSolver:
+        """A built solver, cached by ``(solver, options)``.
+
+        Parameters
+        ----------
+        solver : {"ipopt", "ipopt-lbfgs", "sqp"}
+        options : dict, optional
+            The solver's own options (Ipopt options, or sqpmethod options), merged over
+            the defaults; the key ``"expand"`` (bool) is CasADi's MX-to-SX expansion.
+        """
+        if solver not in SOLVERS:
+            raise InputError(f"Expected solver in {SOLVERS}, got {solver!r}")
+        options = dict(options or {})
+        key = (solver, json.dumps(options, sort_keys=True, default=str))
+        if key not in self._solvers:
+            self._solvers[key] = _build_solver(self, solver, options)
+        return self._solvers[key]
+
+
+def build_problem(n_components: int, n_dims: int, n_samples: int, objective: str = "likelihood",
+                  margin: float = DEFAULT_MARGIN, encoding: str = "minors",
+                  delta: float = DEFAULT_DELTA, cov_floor: float = DEFAULT_COV_FLOOR) -> SEDSProblem:
+    """Write the SEDS NLP symbolically.
+
+    Parameters
+    ----------
+    n_components, n_dims, n_samples : int
+        ``K``, ``d`` and ``T``.
+    objective : {"likelihood", "mse", "direction"}
+    margin : float
+        ``-lambda_max(A_k + A_k^T)`` required, user units (1/time), ``>= 0``.
+    encoding : {"minors", "cholesky"}
+        ``"minors"``: Sylvester's leading minors of ``-(A_k + A_k^T) - margin I`` as explicit
+        constraints ``>= delta``; ``"cholesky"``: ``A_k`` stable by construction.
+    delta : float
+        Minor floor (``> 0``; non-strict minors admit indefinite matrices).
+    cov_floor : float
+        Covariance floor (``> 0``) in scaled units.
+
+    Returns
+    -------
+    SEDSProblem
+    """
+    K = check_positive_int("n_components", n_components)
+    d = check_positive_int("n_dims", n_dims)
+    T = check_positive_int("n_samples", n_samples)
+    if objective not in OBJECTIVES:
+        raise InputError(f"Expected objective in {OBJECTIVES}, got {objective!r}")
+    if encoding not in ENCODINGS:
+        raise InputError(f"Expected encoding in {ENCODINGS}, got {encoding!r}")
+    for name, value, low_ok in (("margin", margin, True), ("delta", delta, False),
+                                ("cov_floor", cov_floor, False)):
+        if not (np.isfinite(value) and (value >= 0 if low_ok else value > 0)):
+            raise InputError(f"Expected {name} {'>=' if low_ok else '>'} 0, got {value!r}")
+    layout = Layout(K, d, objective, encoding)
+
+    theta = ca.MX.sym("theta", layout.size)
+    p = ca.MX.sym("p", 2 * d * T + d + 1)
+    X = ca.reshape(p[: d * T], d, T)
+    Xd = ca.reshape(p[d * T: 2 * d * T], d, T)
+    xs = p[2 * d * T: 2 * d * T + d]
+    if objective == "likelihood":
+        f, g_mx, hess_lag = _likelihood_graph(layout, T, theta, p, X, Xd, xs, cov_floor, delta)
+    else:
+        theta_sx, margin_sx = ca.SX.sym("theta", layout.size), ca.SX.sym("margin")
+        P, g = component_terms(theta_sx, layout, cov_floor, margin_sx, delta)
+        comp = ca.Function("components", [theta_sx, margin_sx], [P, g], ["theta", "margin"],
+                           ["P", "g"])
+        mapped = sample_function(layout, objective).map("samples", "serial", T, [2, 3], [0])
+        P_mx, g_mx = comp(theta, p[-1])
+        f = mapped(X, Xd, xs, P_mx) / T
+        hess_lag = (None, None)
+    ng = g_mx.shape[0]
+    lbg = np.full(ng, float(delta))
+    ubg = np.full(ng, np.inf)
+    eval_fg = ca.Function("eval_fg", [theta, p], [f, g_mx], ["theta", "p"], ["f", "g"])
+    return SEDSProblem(layout, T, float(margin), float(delta), float(cov_floor),
+                       {"x": theta, "p": p, "f": f, "g": g_mx}, lbg, ubg, eval_fg, *hess_lag)
+
+
+def _likelihood_graph(layout: Layout, T: int, theta, p, X, Xd, xs, floor: float, delta: float):
+    """Objective, minors and a structured exact Hessian of the Lagrangian (MX)."""
+    K = layout.n_components
+    n_f = n_features(layout.n_dims)
+    th, xs_sx, mg = (ca.SX.sym("theta", layout.size), ca.SX.sym("xs", layout.n_dims),
+                     ca.SX.sym("margin"))
+    R_sx, g_sx = natural_parameters(th, xs_sx, layout, floor, mg, delta)
+    vec_r = ca.vec(R_sx)
+    ng = g_sx.shape[0]
+    a_sx, lam_sx = ca.SX.sym("a", vec_r.shape[0]), ca.SX.sym("lam_g", ng)
+    inputs = [th, xs_sx, mg]
+    r_fun = ca.Function("natural", inputs, [vec_r, g_sx])
+    j_fun = ca.Function("natural_jac", inputs, [ca.jacobian(vec_r, th)])
+    h2_fun = ca.Function("natural_hess", [*inputs, a_sx, lam_sx],
+                         [ca.hessian(ca.dot(a_sx, vec_r) + ca.dot(lam_sx, g_sx), th)[0]])
+    feats = feature_function(layout.n_dims).map("features", "serial", T, [2], [])
+    eta = ca.SX.sym("eta", K)
+    lse = ca.Function("lse", [eta], [ca.logsumexp(eta)]).map("lse", "serial", T, [], [0])
+    soft = ca.Function("softmax", [eta], [ca.exp(eta - ca.logsumexp(eta))]).map(T)
+    pairs = pair_weights(K).map(T)
+    scatter = gram_scatter(n_f, K)
+
+    psi, psi2 = feats(X, Xd, xs)
+    vr, g_mx = r_fun(theta, xs, p[-1])
+    eta_t = ca.reshape(vr, n_f, K).T @ psi  # (K, T)
+    f = -lse(eta_t) / T
+
+    lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", ng)
+    h_t = soft(eta_t)
+    grad_r = -(psi @ h_t.T) / T
+    gram = psi2 @ pairs(h_t).T
+    n = n_f * K
+    h_rr = -ca.reshape(ca.mtimes(scatter, ca.vec(gram)), n, n) / T
+    jac = j_fun(theta, xs, p[-1])
+    hess = lam_f * (jac.T @ h_rr @ jac) + h2_fun(theta, xs, p[-1], lam_f * ca.vec(grad_r), lam_g)
+    hess_lag = ca.Function("nlp_hess_l", [theta, p, lam_f, lam_g], [ca.triu(hess)],
+                           ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])
+    hess_full = ca.Function("nlp_hess_l", [theta, p, lam_f, lam_g], [hess],
+                            ["x", "p", "lam_f", "lam_g"], ["hess_gamma_x_x"])
+    return f, g_mx, (hess_lag, hess_full)
+
+
+def _merge(defaults: dict, options: dict) -> dict:
+    out = dict(defaults)
+    for k, v in options.items():
+        if isinstance(v, dict) and isinstance(out.get(k), dict):
+            out[k] = {**out[k], **v}
+        else:
+            out[k] = v
+    return out
+
+
+def _build_solver(problem: SEDSProblem, kind: str, options: dict) -> BuiltSolver:
+    import time
+
+    options = dict(options)
+    expand = bool(options.pop("expand", False))  # SX expansion costs ~1 s of build here
+    ng = problem.lbg.shape[0]
+    recorder = IterationRecorder(problem.layout.size, ng, problem.nlp["p"].shape[0], problem.lbg)
+    structured = bool(options.pop("structured_hessian", True))
+    common = {"expand": expand, "print_time": False, "iteration_callback": recorder}
+    if structured and problem.hess_lag is not None and kind != "ipopt-lbfgs":
+        common["hess_lag"] = problem.hess_lag if kind == "ipopt" else problem.hess_full
+    log_file = None
+    if kind.startswith("ipopt"):
+        ip = _merge(IPOPT_DEFAULTS, options)
+        if kind == "ipopt-lbfgs":
+            ip.setdefault("hessian_approximation", "limited-memory")
+        tmpdir = tempfile.mkdtemp(prefix="seds_ipopt_")
+        log_file = os.path.join(tmpdir, "ipopt.log")
+        ip["output_file"] = log_file
+        opts = {**common, "ipopt": ip}
+        plugin = "ipopt"
+    else:
+        opts = {**common, **_merge(SQP_DEFAULTS, options)}
+        plugin = "sqpmethod"
+    t0 = time.perf_counter()
+    banner = io.StringIO()  # sqpmethod / qpOASES print their headers at build time
+    try:
+        with contextlib.redirect_stdout(banner):
+            function = ca.nlpsol("seds_" + kind.replace("-", "_"), plugin, problem.nlp, opts)
+    except RuntimeError as exc:
+        raise InputError(f"Cannot build solver {kind!r} with options {options}: {exc}") from None
+    built = BuiltSolver(kind, function, recorder, opts, time.perf_counter() - t0, log_file,
+                        header=banner.getvalue())
+    if log_file is not None:
+        weakref.finalize(built, shutil.rmtree, os.path.dirname(log_file), True)
+    return built

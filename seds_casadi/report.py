@@ -1,0 +1,198 @@
+"""Verification reports: ``verify.json``, ``report.md`` and a self-contained ``report.html``.
+
+Every file is written atomically (temporary name, then rename), so a crash never
+leaves a half-written report.  The HTML embeds its figures as base64 PNG and
+loads nothing from outside.
+"""
+
+from __future__ import annotations
+
+import base64
+import datetime as _dt
+import html
+import io
+import json
+import os
+import platform
+from pathlib import Path
+
+import numpy as np
+
+from . import __version__
+from .exceptions import InputError
+from .verify import TOLERANCES, VerificationReport
+
+
+def _atomic_write(path: Path, data: bytes) -> None:
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.part")
+    with open(tmp, "wb") as fh:
+        fh.write(data)
+        fh.flush()
+        os.fsync(fh.fileno())
+    os.replace(tmp, path)
+
+
+def _png(fig) -> str:
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110)
+    return base64.b64encode(buf.getvalue()).decode("ascii")
+
+
+def _fmt(v) -> str:
+    if v is None:
+        return "-"
+    if isinstance(v, bool):
+        return "yes" if v else "no"
+    if isinstance(v, float):
+        return f"{v:.4g}"
+    return str(v)
+
+
+def _eig_text(eig) -> str:
+    return ", ".join(f"{re:.3g}{im:+.3g}i" if abs(im) > 0 else f"{re:.3g}" for re, im in eig)
+
+
+def _versions() -> dict:
+    import matplotlib
+    import scipy
+
+    out = {"seds_casadi": __version__, "numpy": np.__version__, "scipy": scipy.__version__,
+           "matplotlib": matplotlib.__version__, "python": platform.python_version()}
+    try:
+        import control
+
+        out["control"] = control.__version__
+    except ImportError:  # pragma: no cover - control is a dependency
+        pass
+    return out
+
+
+def _tables(v: VerificationReport) -> tuple[list, list, list]:
+    """(check rows, component rows, equilibrium rows) as lists of string cells."""
+    checks = [[c.name, c.kind, _fmt(c.value), _fmt(c.threshold), "PASS" if c.passed else "FAIL",
+               c.detail] for c in v.checks]
+    comps = [[str(c["k"]), _fmt(c["prior"]), _fmt(c["offset_residual"]), _fmt(c["sym_eig_max"]),
+              _fmt(c["sym_eig_threshold"]), _eig_text(c["eig_A"]),
+              ", ".join(f"{z:.3g}" for z in c["damping"]), _fmt(c["hurwitz"])] for c in v.components]
+    eqs = [[", ".join(f"{x:.4g}" for x in e["location"]), _fmt(e["distance_to_attractor"]),
+            e["type"], _eig_text(e["jacobian_eigenvalues"])] for e in v.spurious_equilibria]
+    return checks, comps, eqs
+
+
+CHECK_HEAD = ["check", "kind", "value", "threshold", "result", "detail"]
+COMP_HEAD = ["k", "prior", "|b+A xi*|", "lmax(A+A^T)", "threshold", "eig(A)", "damping", "Hurwitz"]
+EQ_HEAD = ["location", "distance to xi*", "type", "Jacobian eigenvalues"]
+
+
+def _md_table(head, rows) -> str:
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    lines += ["| " + " | ".join(cell.replace("|", "\\|") for cell in row) + " |" for row in rows]
+    return "\n".join(lines)
+
+
+def _html_table(head, rows) -> str:
+    h = "".join(f"<th>{html.escape(c)}</th>" for c in head)
+    body = []
+    for row in rows:
+        cls = ' class="fail"' if "FAIL" in row else ""
+        body.append(f"<tr{cls}>" + "".join(f"<td>{html.escape(c)}</td>" for c in row) + "</tr>")
+    return f"<table><thead><tr>{h}</tr></thead><tbody>{''.join(body)}</tbody></table>"
+
+
+def _tolerance_text() -> str:
+    return ", ".join(f"{k} = {v:g}" for k, v in TOLERANCES.items())
+
+
+def render_markdown(v: VerificationReport, title: str) -> str:
+    """The ``report.md`` text."""
+    checks, comps, eqs = _tables(v)
+    parts = [f"# {title}", "", f"**Verdict: {v.statement}**", "", "```", v.summary(), "```", "",
+             "A positive Vdot sample means *not certified by V = |xi - xi\\*|^2*, not *unstable*;",
+             "diverging rollouts and spurious equilibria are direct evidence of failure.", "",
+             "## Checks", "", _md_table(CHECK_HEAD, checks), ""]
+    if comps:
+        parts += ["## Components (Theorem 1, eq. 13)", "", _md_table(COMP_HEAD, comps), ""]
+    parts += ["## Spurious equilibria", "",
+              _md_table(EQ_HEAD, eqs) if eqs else "None found.", "",
+              "## Settings and tolerances", "",
+              f"Settings: {json.dumps(v.to_dict()['settings'])}", "",
+              f"Tolerances: {_tolerance_text()}", "",
+              f"Versions: {json.dumps(_versions())}", ""]
+    return "\n".join(parts)
+
+
+HTML_STYLE = """body{font-family:sans-serif;max-width:1150px;margin:2em auto;color:#222}
+table{border-collapse:collapse;font-size:13px;margin:1em 0}td,th{border:1px solid #bbb;padding:3px 6px}
+th{background:#eee}tr.fail td{background:#fde0dc}.verdict{font-size:1.2em;padding:.6em;border-radius:4px}
+.ok{background:#e0f2e0}.no{background:#fde0dc}img{max-width:100%}pre{background:#f6f6f6;padding:.6em}"""
+
+
+def render_html(v: VerificationReport, title: str, figures: dict) -> str:
+    """The ``report.html`` text; ``figures`` maps captions to base64 PNG strings."""
+    checks, comps, eqs = _tables(v)
+    cls = "ok" if v.certified else "no"
+    parts = [f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>{html.escape(title)}</title>",
+             f"<style>{HTML_STYLE}</style></head><body><h1>{html.escape(title)}</h1>",
+             f"<p class='verdict {cls}'><b>Verdict:</b> {html.escape(v.statement)}</p>",
+             f"<pre>{html.escape(v.summary())}</pre>",
+             "<p>A positive Vdot sample means <i>not certified by V = |xi - xi*|<sup>2</sup></i>, "
+             "not <i>unstable</i>; diverging rollouts and spurious equilibria are direct evidence."
+             "</p>"]
+    for caption, data in figures.items():
+        parts.append(f"<figure><img alt='{html.escape(caption)}' src='data:image/png;base64,{data}'>"
+                     f"<figcaption>{html.escape(caption)}</figcaption></figure>")
+    parts += ["<h2>Checks</h2>", _html_table(CHECK_HEAD, checks)]
+    if comps:
+        parts += ["<h2>Components (Theorem 1, eq. 13)</h2>", _html_table(COMP_HEAD, comps)]
+    parts += ["<h2>Spurious equilibria</h2>", _html_table(EQ_HEAD, eqs) if eqs else "<p>None found.</p>",
+              "<h2>Tolerances</h2>", f"<p>{html.escape(_tolerance_text())}</p>",
+              f"<p>Versions: {html.escape(json.dumps(_versions()))}</p></body></html>"]
+    return "\n".join(parts)
+
+
+def write_report(out_dir, model_or_field, verification: VerificationReport, demos=None,
+                 title: str | None = None) -> dict[str, Path]:
+    """Write ``verify.json``, ``report.md`` and ``report.html`` into ``out_dir``.
+
+    Parameters
+    ----------
+    out_dir : str or Path
+        Created if missing.
+    model_or_field : GMM or callable
+        What was verified (for the figures).
+    verification : VerificationReport
+        From :func:`seds_casadi.verify.verify`.
+    demos : Demos, optional
+        Drawn on the streamline figure.
+    title : str, optional
+
+    Returns
+    -------
+    dict of str to Path
+        Keys ``"json"``, ``"markdown"``, ``"html"``.
+    """
+    if not isinstance(verification, VerificationReport):
+        raise InputError(f"Expected a VerificationReport, got {type(verification).__name__}")
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    title = title or "Stability verification"
+    data = verification.to_dict()
+    data["title"] = title
+    data["created"] = _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
+    data["versions"] = _versions()
+    paths = {"json": out / "verify.json", "markdown": out / "report.md", "html": out / "report.html"}
+    _atomic_write(paths["json"], (json.dumps(data, indent=1, allow_nan=False) + "\n").encode())
+    _atomic_write(paths["markdown"], render_markdown(verification, title).encode())
+    figures = {}
+    d = int(np.asarray(verification.attractor).shape[0])
+    if d >= 2:
+        from .plotting import figure_eigenvalues, figure_overview
+
+        figures["Streamlines with demos and rollouts; sign of Vdot on the sample box"
+                + (" (slice through xi* in the first two coordinates)" if d > 2 else "")] = \
+            _png(figure_overview(model_or_field, verification, demos))
+        if verification.components:
+            figures["Per-component eigenvalues of A_k and lambda_max(A_k + A_k^T)"] = \
+                _png(figure_eigenvalues(verification))
+    _atomic_write(paths["html"], render_html(verification, title, figures).encode())
+    return paths

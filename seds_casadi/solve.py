@@ -1,0 +1,417 @@
+"""Solve a SEDS problem: scaling, solver call, status table, best feasible iterate, logs.
+
+Failure semantics: the returned model always satisfies Theorem 1 (a) and (b) with the
+margin.  If the solver stops early, fails, or ends at a point that fails the user-unit
+check, the best feasible iterate is returned (the initial guess is one), with a status that
+says so and a :class:`SolverWarning`; ``strict=True`` raises
+:class:`~seds_casadi.exceptions.SolverError` instead for any status but ``"optimal"``.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import platform
+import re
+import sys
+import time
+import warnings
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+from ._checks import as_array
+from .exceptions import InputError, SolverError
+from .model import GMM, parameter_count
+from .objectives import numpy_objective
+from .parametrize import (
+    blocks_from_theta,
+    model_from_blocks,
+    residual_covariances,
+    theta_from_model,
+)
+from .problem import DEFAULT_DELTA, DEFAULT_MARGIN, SEDSProblem, build_problem
+
+__all__ = ["DEFAULT_DELTA", "DEFAULT_MARGIN", "STATUS_TABLE", "SolveResult", "SolverWarning",
+           "certificate", "map_status", "solve"]
+
+STATUSES = ("optimal", "optimal_inaccurate", "user_limit", "infeasible", "solver_error")
+STATUS_TABLE = {
+    # Ipopt (ApplicationReturnStatus as CasADi spells it)
+    "Solve_Succeeded": "optimal",
+    "Solved_To_Acceptable_Level": "optimal_inaccurate",
+    "Search_Direction_Becomes_Too_Small": "optimal_inaccurate",
+    "Feasible_Point_Found": "optimal_inaccurate",
+    "Maximum_Iterations_Exceeded": "user_limit",
+    "Maximum_CpuTime_Exceeded": "user_limit",
+    "Maximum_WallTime_Exceeded": "user_limit",
+    "User_Requested_Stop": "user_limit",
+    "Infeasible_Problem_Detected": "infeasible",
+    "Diverging_Iterates": "solver_error",
+    "Restoration_Failed": "solver_error",
+    "Error_In_Step_Computation": "solver_error",
+    "Not_Enough_Degrees_Of_Freedom": "solver_error",
+    "Invalid_Problem_Definition": "solver_error",
+    "Invalid_Option": "solver_error",
+    "Invalid_Number_Detected": "solver_error",
+    "Unrecoverable_Exception": "solver_error",
+    "NonIpopt_Exception_Thrown": "solver_error",
+    "Insufficient_Memory": "solver_error",
+    "Internal_Error": "solver_error",
+    # sqpmethod
+    "Solve_Succeeded_SQP": "optimal",
+    "Maximum_Iterations_Exceeded_SQP": "user_limit",
+    "Search_Direction_Becomes_Too_Small_SQP": "optimal_inaccurate",
+    "QP_Failure": "solver_error",
+    "Infeasible_Problem_Detected_SQP": "infeasible",
+}
+_UNIFIED = {"SOLVER_RET_SUCCESS": "optimal", "SOLVER_RET_LIMITED": "user_limit",
+            "SOLVER_RET_INFEASIBLE": "infeasible"}
+CERT_TOL = 1e-9  # relative residual of condition (a): round-off of mu_xd = A (mu_x - xi*)
+
+
+class SolverWarning(UserWarning):
+    """The solver did not reach ``optimal``; the best feasible iterate was returned."""
+
+
+def map_status(raw: str, unified: str | None = None) -> str:
+    """One of :data:`STATUSES` for a solver's own ``return_status`` (unknown: solver_error)."""
+    if raw in STATUS_TABLE:
+        return STATUS_TABLE[raw]
+    return _UNIFIED.get(unified or "", "solver_error")
+
+
+def certificate(model: GMM, margin: float) -> dict:
+    """Theorem 1 check in the model's units: condition (a) residual and ``lambda_max``.
+
+    Returns
+    -------
+    dict
+        ``ok`` (bool), ``lambda_max`` (list, per component, of ``lambda_max(A_k + A_k^T)``),
+        ``a_residual`` (max ``|b_k + A_k xi*|`` relative to ``1 + |mu_xd| + |A||xi*|``).
+    """
+    A, b = model.linear_systems()
+    lam = np.linalg.eigvalsh(A + np.transpose(A, (0, 2, 1))).max(axis=1)
+    d = model.n_dims
+    res = np.abs(b + A @ model.attractor).max(axis=1)
+    ref = 1.0 + np.abs(model.means[:, d:]).max(axis=1) + np.abs(A).max(axis=(1, 2)) * np.abs(
+        model.attractor).max()
+    rel = float((res / ref).max())
+    ok = bool(np.all(lam <= -margin) and rel <= CERT_TOL)
+    return {"ok": ok, "lambda_max": lam.tolist(), "a_residual": rel}
+
+
+@dataclass
+class SolveResult:
+    """Outcome of :func:`solve` (all values JSON-ready through :meth:`to_dict`)."""
+
+    model: GMM
+    status: str
+    raw_status: str
+    returned_best_feasible: bool
+    objective_value: float
+    initial_objective_value: float
+    iterations: int
+    history: list = field(default_factory=list)
+    timings: dict = field(default_factory=dict)
+    constraint_values: list = field(default_factory=list)
+    min_minor: float | None = None
+    lambda_max: list = field(default_factory=list)
+    margin: float = DEFAULT_MARGIN
+    n_parameters: int = 0
+    n_variables: int = 0
+    log_path: str | None = None
+    log_text: str = field(default="", repr=False)
+    info: dict = field(default_factory=dict)
+
+    def to_dict(self) -> dict:
+        """What goes in ``solve.json`` (the model itself goes in ``model.json``)."""
+        out = asdict(self)
+        out.pop("model")
+        out.pop("log_text")
+        out["versions"] = {"casadi": ca.__version__, "numpy": np.__version__,
+                           "python": platform.python_version()}
+        return _jsonable(out)
+
+    def write(self, out_dir) -> Path:
+        """Write ``solve.json`` (and the solver log, if not yet there) atomically."""
+        out = Path(out_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        if self.log_text and self.log_path:
+            log = Path(self.log_path)
+            if not log.exists():
+                _atomic_write(log, self.log_text)
+        path = out / "solve.json"
+        _atomic_write(path, json.dumps(self.to_dict(), indent=1, allow_nan=False) + "\n")
+        return path
+
+
+def _jsonable(obj):
+    if isinstance(obj, dict):
+        return {str(k): _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, (np.floating, float)):
+        return float(obj) if np.isfinite(obj) else None
+    if isinstance(obj, np.integer):
+        return int(obj)
+    if isinstance(obj, np.ndarray):
+        return _jsonable(obj.tolist())
+    return obj
+
+
+def _atomic_write(path: Path, text: str) -> None:
+    tmp = path.with_name(path.name + ".part")
+    tmp.write_text(text)
+    tmp.replace(path)
+
+
+_TIMING_RE = re.compile(r"^\s*(\w+)\.+:\s+[\d.]+ \(sys:\s+[\d.]+ wall:\s+([\d.]+)\)")
+
+
+def _ipopt_timing(log_text: str) -> dict:
+    """Wall seconds of Ipopt's own timing statistics (last block in ``log_text``)."""
+    out = {}
+    for line in log_text.splitlines():
+        m = _TIMING_RE.match(line)
+        if m:
+            out[m.group(1)] = float(m.group(2))
+    return out
+
+
+def _history(stats: dict) -> list[dict]:
+    it = stats.get("iterations") or {}
+    keys = [k for k in ("obj", "inf_pr", "inf_du", "mu", "alpha_pr", "d_norm", "step_size")
+            if k in it]
+    n = len(it.get("obj", []))
+    return [{("objective" if k == "obj" else k): float(it[k][i]) for k in keys} for i in range(n)]
+
+
+def solve(X, Xd, attractor, initial: GMM, *, objective: str = "likelihood",
+          margin: float = DEFAULT_MARGIN, encoding: str = "minors", solver: str = "ipopt",
+          solver_options: dict | None = None, out_dir=None, strict: bool = False,
+          problem: SEDSProblem | None = None, seed: int | None = None) -> SolveResult:
+    """Fit a SEDS model by solving the constrained NLP from a feasible initial guess.
+
+    Parameters
+    ----------
+    X, Xd : array_like, shape (n_samples, n_dims)
+        Positions and velocities, user units.
+    attractor : array_like, shape (n_dims,)
+    initial : GMM
+        Feasible for Theorem 1 with ``margin`` (e.g. ``init.stabilize(em, attractor, margin)``).
+    objective : {"likelihood", "mse", "direction"}
+    margin : float
+        ``-lambda_max(A_k + A_k^T)`` required, user units (1/time).
+    encoding : {"minors", "cholesky"}
+    solver : {"ipopt", "ipopt-lbfgs", "sqp"}
+    solver_options : dict, optional
+        The solver's own options (see :meth:`SEDSProblem.solver`).
+    out_dir : path, optional
+        Run folder: the solver log (``ipopt.log`` or ``sqp.log``) and ``solve.json``.
+    strict : bool
+        Raise :class:`SolverError` unless the status is ``"optimal"``.
+    problem : SEDSProblem, optional
+        A prebuilt problem of matching size and structure (reused across restarts).
+    seed : int, optional
+        Recorded in ``solve.json`` (the solve itself is deterministic).
+
+    Returns
+    -------
+    SolveResult
+        ``objective_value`` and ``initial_objective_value`` are in user units
+        (:func:`~seds_casadi.objectives.numpy_objective` on the user-unit data).
+
+    Raises
+    ------
+    InputError
+        Malformed data, mismatched ``problem``, or an infeasible initial guess.
+    SolverError
+        If ``strict`` and the status is not ``"optimal"``.
+    """
+    X = as_array("X", X, 2, "(n_samples, n_dims)")
+    n, d = X.shape
+    Xd = as_array("Xd", Xd, 2, f"({n}, {d})")
+    if Xd.shape != X.shape:
+        raise InputError(f"Expected Xd with shape {X.shape} like X, got {Xd.shape}")
+    attractor = as_array("attractor", attractor, 1, f"({d},)")
+    if attractor.shape != (d,):
+        raise InputError(f"Expected attractor with shape ({d},), got {attractor.shape}")
+    if not isinstance(initial, GMM) or initial.n_dims != d:
+        raise InputError(f"Expected initial as a GMM with n_dims={d}, got {initial!r:.80}")
+    if np.abs(initial.attractor - attractor).max() > 1e-12 * (1 + np.abs(attractor).max()):
+        initial = GMM(initial.priors, initial.means, initial.covariances, attractor, initial.meta)
+    K = initial.n_components
+    cert0 = certificate(initial, margin)
+    if not cert0["ok"]:
+        raise InputError(
+            f"Expected an initial guess feasible for Theorem 1 with margin {margin:g} (use "
+            f"init.stabilize(..., margin)), got lambda_max(A_k + A_k^T) = "
+            f"{np.round(cert0['lambda_max'], 6).tolist()} and (a) residual "
+            f"{cert0['a_residual']:.3g}"
+        )
+    t_build = time.perf_counter()
+    if problem is None:
+        problem = build_problem(K, d, n, objective=objective, margin=margin, encoding=encoding)
+    else:
+        want = (K, d, n, objective, encoding, float(margin))
+        got = (problem.layout.n_components, problem.layout.n_dims, problem.n_samples,
+               problem.objective, problem.encoding, problem.margin)
+        if want != got:
+            raise InputError(
+                f"Expected a problem for (K, d, T, objective, encoding, margin) = {want}, "
+                f"got {got}"
+            )
+    built = problem.solver(solver, solver_options)
+    build_s = time.perf_counter() - t_build
+    if built.n_solves > 0:
+        build_s = 0.0  # cached: nothing was built for this call
+    layout = problem.layout
+    scaling = problem.scaling(X, Xd, attractor)
+    p = problem.parameters(X, Xd, scaling)
+    Xs, Xds = scaling.data(X, Xd)
+    xs = np.zeros(d)
+    margin_s, floor, delta = margin * scaling.rate, problem.cov_floor, problem.delta
+    theta0, adjusted = theta_from_model(scaling.model_to_scaled(initial), layout, floor,
+                                        margin_s, delta)
+
+    def to_model(theta) -> GMM:
+        priors, mu, sx, A, sr = blocks_from_theta(theta, layout, floor, margin_s, delta)
+        if sr is None:
+            sr = residual_covariances(priors, mu, sx, A, Xs, Xds, xs, floor)
+        return scaling.model_to_user(model_from_blocks(priors, mu, sx, A, sr, xs))
+
+    def eval_fg(theta) -> tuple[float, np.ndarray]:
+        f, g = problem.eval_fg(theta, p)
+        return float(f), np.asarray(g).ravel()
+
+    f0, g0 = eval_fg(theta0)
+    if g0.size and g0.min() < 0.5 * delta:
+        raise InputError(f"Initial guess has a stability minor {g0.min():.3g} below delta/2")
+
+    # --- solve
+    rec = built.recorder
+    rec.reset()
+    log_name = "ipopt.log" if solver.startswith("ipopt") else "sqp.log"
+    offset = os.path.getsize(built.log_file) if built.log_file and os.path.exists(
+        built.log_file) else 0
+    sqp_log = None
+    t0 = time.perf_counter()
+    error_text = ""
+    try:
+        if built.log_file is None:
+            sqp_log = _Capture()
+            with contextlib.redirect_stdout(sqp_log):
+                res = built.function(x0=theta0, p=p, lbg=problem.lbg, ubg=problem.ubg)
+        else:
+            res = built.function(x0=theta0, p=p, lbg=problem.lbg, ubg=problem.ubg)
+        x_final = np.asarray(res["x"]).ravel()
+    except RuntimeError as exc:  # evaluation errors, QP failures raised by the plugin
+        res, x_final, error_text = None, None, str(exc)
+    solve_s = time.perf_counter() - t0
+    built.n_solves += 1
+    stats = built.function.stats()
+    raw = str(stats.get("return_status", "Exception" if error_text else "unknown"))
+    status = map_status(raw, stats.get("unified_return_status"))
+    if error_text:
+        status = "solver_error"
+    if built.log_file is not None and os.path.exists(built.log_file):
+        with open(built.log_file, errors="replace") as fh:
+            fh.seek(offset)
+            log_text = fh.read()
+    else:
+        log_text = built.header + (sqp_log.getvalue() if sqp_log is not None else "")
+    if error_text:
+        log_text += f"\nEXCEPTION: {error_text}\n"
+
+    # --- choose the returned iterate: final if optimal and certified, else best feasible
+    def certified(theta) -> GMM | None:
+        f, g = eval_fg(theta)
+        if not np.isfinite(f) or (g.size and g.min() < 0.5 * delta):
+            return None
+        try:  # priors can underflow or covariances lose definiteness far out
+            model = to_model(theta)
+        except InputError:
+            return None
+        return model if certificate(model, margin)["ok"] else None
+
+    candidates = [(f0, theta0, "initial")]
+    if rec.best_x is not None:
+        candidates.append((eval_fg(rec.best_x)[0], rec.best_x, f"iteration {rec.best_iter}"))
+    final_ok = x_final is not None and np.all(np.isfinite(x_final)) and \
+        certified(x_final) is not None
+    if final_ok:
+        candidates.append((eval_fg(x_final)[0], x_final, "final"))
+    if status == "optimal" and not final_ok:
+        status = "optimal_inaccurate"
+    order = [candidates[-1]] if status == "optimal" else sorted(candidates, key=lambda c: c[0])
+    for f_best, theta_best, source in [*order, candidates[0]]:  # noqa: B007
+        model = certified(theta_best)
+        if model is not None:
+            break
+    else:  # the initial guess passed the same check above; only round-off could get here
+        f_best, theta_best, source = candidates[0]
+        model = to_model(theta0)
+    cert = certificate(model, margin)
+    best_feasible = status != "optimal"
+    f_user = numpy_objective(model, X, Xd, objective)
+    f0_user = numpy_objective(to_model(theta0), X, Xd, objective)
+    g_best = eval_fg(theta_best)[1]
+
+    timing = {"build_s": build_s, "solve_s": solve_s}
+    timing.update({k[7:]: float(v) for k, v in stats.items() if k.startswith("t_wall_")})
+    timing.update({f"n_call_{k[7:]}": int(v) for k, v in stats.items() if k.startswith("n_call_")})
+    if built.log_file is not None:
+        timing["ipopt"] = _ipopt_timing(log_text)
+    iterations = int(stats.get("iter_count", len(_history(stats))))
+    meta = dict(initial.meta, objective=objective, solver=solver, status=status,
+                raw_status=raw, iterations=iterations, returned_best_feasible=best_feasible,
+                returned_iterate=source, margin=float(margin), build_s=build_s,
+                solve_s=solve_s, encoding=encoding)
+    model = GMM(model.priors, model.means, model.covariances, model.attractor, meta)
+    log_path = str(Path(out_dir) / log_name) if out_dir is not None else None
+    result = SolveResult(
+        model=model, status=status, raw_status=raw, returned_best_feasible=best_feasible,
+        objective_value=f_user, initial_objective_value=f0_user, iterations=iterations,
+        history=_history(stats), timings=timing, constraint_values=g_best.tolist(),
+        min_minor=float(g_best.min()) if g_best.size else None, lambda_max=cert["lambda_max"],
+        margin=float(margin), n_parameters=parameter_count(K, d, objective),
+        n_variables=layout.size, log_path=log_path, log_text=log_text,
+        info={"objective_scaled": f_best, "initial_objective_scaled": f0,
+              "returned_iterate": source, "adjusted_initial": adjusted,
+              "scaling": {"pos": scaling.pos, "vel": scaling.vel},
+              "delta": delta, "cov_floor": floor, "encoding": encoding, "seed": seed,
+              "solver_options": solver_options or {}, "error": error_text,
+              "python": sys.version.split()[0]},
+    )
+    if out_dir is not None:
+        Path(out_dir).mkdir(parents=True, exist_ok=True)
+        _atomic_write(Path(log_path), log_text)
+        result.write(out_dir)
+    if status != "optimal":
+        message = (f"SEDS solve ended with status {status!r} ({raw}); returned the best "
+                   f"feasible iterate ({source}), objective {f_user:.6g}")
+        if strict:
+            raise SolverError(message)
+        warnings.warn(message, SolverWarning, stacklevel=2)
+    return result
+
+
+class _Capture:
+    """A minimal text sink for the SQP log (CasADi prints through ``sys.stdout``)."""
+
+    def __init__(self):
+        self._parts: list[str] = []
+
+    def write(self, text: str) -> int:
+        self._parts.append(text)
+        return len(text)
+
+    def flush(self) -> None:
+        pass
+
+    def getvalue(self) -> str:
+        return "".join(self._parts)

@@ -1,0 +1,514 @@
+"""Independent stability verification of a learned velocity field.
+
+Uses numpy / scipy / python-control on the model's parameters only (never the
+solver's CasADi graph).  A :class:`~seds_casadi.model.GMM` gets the Theorem 1
+certificate (eq. 13) plus the sampled checks; any callable ``f(X) -> Xd`` gets
+the sampled checks and rollouts only, and is never "certified".
+
+Sampled checks look for counter-evidence to ``V = |xi - xi*|^2`` being a Lyapunov
+function; a positive ``Vdot`` sample means "not certified by this V", not
+"unstable".  Rollouts and spurious equilibria are direct evidence of failure.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from ._checks import as_array, check_positive_int
+from .data import Demos
+from .exceptions import InputError
+from .model import GMM
+from .simulate import (
+    GMRField,
+    RolloutResult,
+    as_field,
+    auto_settings,
+    extend,
+    numerical_jacobian,
+    rollout,
+)
+
+# ----------------------------------------------------------------- tolerances
+# All relative tolerances are scaled so that they do not depend on the user's units.
+OFFSET_TOL_REL = 1e-9  # (a) |b_k + A_k xi*| <= tol * |A_k|_2 * L, L = data extent radius
+NEGDEF_TOL_REL = 1e-9  # (b) with margin 0: lambda_max(A_k + A_k^T) <= -tol * |A_k + A_k^T|_2
+COV_PD_TOL_REL = 1e-12  # (c) lambda_min(Sigma_k) > tol * lambda_max(Sigma_k)
+SIMPLEX_TOL = 1e-9  # (d, e) priors in (0, 1], |sum - 1| <= tol
+VDOT_COS_TOL = 1e-9  # a sample counts as positive if Vdot > tol * |xi - xi*| |f(xi)|
+ROLLOUT_TOL_REL = 1e-2  # rollout converged within tol * L of the attractor
+ROLLOUT_TIME_FACTOR = 10.0  # max rollout time = factor * longest demo duration
+ROLLOUT_MAX_STEPS = 4_000  # Euler step budget per verification
+ROLLOUT_EXTEND_FACTOR = 10.0  # stalled rollouts continue (implicit BDF) this * max time
+EXTEND_MIN_SPEED_REL = 1e-3  # ... unless |f(end)| < this * median speed (at an equilibrium)
+EQUILIBRIUM_TOL_REL = 1e-6  # |f(x)| <= tol * median speed counts as an equilibrium
+SPURIOUS_MIN_DIST_REL = 1e-2  # equilibria closer than this * L to xi* are the attractor
+DEDUP_REL = 1e-4  # equilibria closer than this * L are the same one
+ATTRACTOR_EQ_TOL_REL = 1e-6  # |f(xi*)| <= tol * median speed
+N_ROOT_SEEDS = 32
+
+TOLERANCES = {name: value for name, value in dict(globals()).items()
+              if name.endswith(("_TOL", "_REL", "_FACTOR", "_STEPS", "_SEEDS"))
+              and isinstance(value, (int, float))}
+
+VERDICT_CERTIFIED = "certified globally asymptotically stable (Theorem 1)"
+
+
+@dataclass
+class Check:
+    """One verification check: ``passed`` iff ``value`` meets ``threshold`` (see ``detail``)."""
+
+    name: str
+    value: float | None
+    threshold: float | None
+    passed: bool
+    detail: str = ""
+    kind: str = "sampled"  # "certificate" (Theorem 1) or "sampled" (evidence only)
+
+
+@dataclass
+class VerificationReport:
+    """Result of :func:`verify`; ``to_dict`` is what ``verify.json`` holds."""
+
+    certified: bool
+    is_gmm: bool
+    checks: list
+    components: list
+    vdot: dict
+    rollouts: dict
+    spurious_equilibria: list
+    attractor: np.ndarray
+    attractor_jacobian: dict
+    extent: dict
+    settings: dict
+    timings: dict = field(default_factory=dict)
+    rollout_result: RolloutResult | None = field(default=None, repr=False)
+
+    @property
+    def verdict(self) -> str:
+        """``"certified"`` or ``"not certified"``; :attr:`statement` says it in words."""
+        return "certified" if self.certified else "not certified"
+
+    @property
+    def failed_checks(self) -> list:
+        return [c for c in self.checks if not c.passed]
+
+    @property
+    def statement(self) -> str:
+        """One precise sentence: what was proven, or what evidence was found."""
+        if self.certified:
+            return VERDICT_CERTIFIED
+        failed = [c for c in self.failed_checks if c.kind == "sampled"]
+        if not self.is_gmm:
+            head = "not certified (a plain vector field has no Theorem 1 certificate)"
+        else:
+            bad = sorted({c.name.split("[")[0] for c in self.failed_checks if c.kind == "certificate"})
+            head = f"not certified: Theorem 1 fails ({', '.join(bad)})"
+        if failed:
+            return head + "; counter-evidence: " + ", ".join(c.name for c in failed)
+        return head + "; sampled checks: no counter-evidence found, not certified"
+
+    def summary(self) -> str:
+        """A few human-readable lines."""
+        lines = [f"Verdict: {self.statement}"]
+        if self.components:
+            worst = max(self.components, key=lambda c: c["sym_eig_max"])
+            lines.append(f"Components: {len(self.components)}; max lambda_max(A+A^T) = "
+                         f"{worst['sym_eig_max']:.4g} (component {worst['k']}); Hurwitz: "
+                         f"{sum(c['hurwitz'] for c in self.components)}/{len(self.components)}")
+        for where, st in self.vdot.items():
+            lines.append(f"Vdot ({where}, {st['n']} samples): max Vdot/|e|^2 = {st['max_ratio']:.4g}, "
+                         f"{100 * st['fraction_positive']:.3g}% positive")
+        if self.rollouts:
+            r = self.rollouts
+            lines.append(f"Rollouts: demo starts {r['demo_converged']}/{r['n_demo']} converged, "
+                         f"random starts {r['random_converged']}/{r['n_random']}, "
+                         f"{r['diverged']} diverged, {r['stalled']} stalled")
+        lines.append(f"Spurious equilibria: {len(self.spurious_equilibria)}")
+        return "\n".join(lines)
+
+    def to_dict(self) -> dict:
+        """JSON-serialisable dictionary (finite numbers or None)."""
+        out = {
+            "format": "seds-casadi/verify@1",
+            "verdict": self.verdict,
+            "statement": self.statement,
+            "certified": self.certified,
+            "is_gmm": self.is_gmm,
+            "attractor": self.attractor,
+            "checks": [asdict(c) for c in self.checks],
+            "components": self.components,
+            "vdot": self.vdot,
+            "rollouts": self.rollouts,
+            "spurious_equilibria": self.spurious_equilibria,
+            "attractor_jacobian": self.attractor_jacobian,
+            "extent": self.extent,
+            "settings": self.settings,
+            "tolerances": TOLERANCES,
+            "timings": self.timings,
+        }
+        return _clean(out)
+
+
+def _clean(obj):
+    """Recursively convert to JSON types; non-finite floats become None."""
+    if isinstance(obj, dict):
+        return {str(k): _clean(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_clean(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return _clean(obj.tolist())
+    if isinstance(obj, (bool, np.bool_)):
+        return bool(obj)
+    if isinstance(obj, (int, np.integer)):
+        return int(obj)
+    if isinstance(obj, (float, np.floating)):
+        return float(obj) if math.isfinite(obj) else None
+    if isinstance(obj, complex):
+        return [_clean(obj.real), _clean(obj.imag)]
+    return obj
+
+
+# ---------------------------------------------------------------- certificate
+def _linear_part_table(A: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Eigenvalues, natural frequencies and damping of ``xidot = A xi`` via python-control."""
+    import control
+
+    d = A.shape[0]
+    sys = control.ss(A, np.zeros((d, 1)), np.zeros((1, d)), np.zeros((1, 1)))
+    wn, zeta, poles = control.damp(sys, doprint=False)
+    return np.asarray(poles), np.asarray(wn), np.asarray(zeta)
+
+
+def certificate(gmm: GMM, attractor: np.ndarray, margin: float, length: float):
+    """Theorem 1 conditions per component; returns (checks, component table)."""
+    lin = GMRField(gmm)
+    A, b = lin.A, lin.b
+    checks, table = [], []
+    psum = float(np.sum(gmm.priors))
+    simplex_ok = bool(np.all(gmm.priors > 0) and np.all(gmm.priors <= 1)
+                      and abs(psum - 1.0) <= SIMPLEX_TOL)
+    checks.append(Check("priors_simplex", abs(psum - 1.0), SIMPLEX_TOL, simplex_ok,
+                        f"min prior {gmm.priors.min():.3g}, |sum - 1| <= {SIMPLEX_TOL:g}",
+                        "certificate"))
+    for k in range(gmm.n_components):
+        Ak = A[k]
+        S = Ak + Ak.T
+        sym = np.linalg.eigvalsh(S)
+        lam = float(sym[-1])
+        s_norm = float(np.max(np.abs(sym)))
+        res = float(np.linalg.norm(b[k] + Ak @ attractor))
+        a_thr = OFFSET_TOL_REL * max(float(np.linalg.norm(Ak, 2)), 1e-300) * length
+        b_thr = -max(margin, NEGDEF_TOL_REL * s_norm) if s_norm > 0 else -margin
+        cov_eig = np.linalg.eigvalsh(gmm.covariances[k])
+        c_thr = COV_PD_TOL_REL * float(cov_eig[-1])
+        poles, wn, zeta = _linear_part_table(Ak)
+        hurwitz = bool(np.all(poles.real < 0))
+        checks += [
+            Check(f"theorem1_a[{k}]", res, a_thr, res <= a_thr,
+                  "|b_k + A_k xi*| (condition a)", "certificate"),
+            Check(f"theorem1_b[{k}]", lam, b_thr, (lam <= b_thr) if s_norm > 0 else False,
+                  f"lambda_max(A_k + A_k^T) <= -max(margin={margin:g}, rel. tol.) (condition b)",
+                  "certificate"),
+            Check(f"theorem1_c[{k}]", float(cov_eig[0]), c_thr, float(cov_eig[0]) > c_thr,
+                  "lambda_min(Sigma_k) > 0 (condition c)", "certificate"),
+        ]
+        table.append({
+            "k": k, "prior": float(gmm.priors[k]), "offset_residual": res, "offset_threshold": a_thr,
+            "sym_eig_max": lam, "sym_eig_threshold": b_thr, "margin_achieved": -lam,
+            "cov_eig_min": float(cov_eig[0]), "eig_A": [[float(p.real), float(p.imag)] for p in poles],
+            "natural_frequency": wn.tolist(), "damping": zeta.tolist(), "hurwitz": hurwitz,
+        })
+    return checks, table
+
+
+# ------------------------------------------------------------------- samples
+def _box(lo: np.ndarray, hi: np.ndarray, scale: float) -> tuple[np.ndarray, np.ndarray]:
+    c, h = 0.5 * (lo + hi), 0.5 * (hi - lo) * scale
+    return c - h, c + h
+
+
+def _sobol(n: int, d: int, seed: int) -> np.ndarray:
+    from scipy.stats import qmc
+
+    m = max(int(math.ceil(math.log2(max(n, 2)))), 1)
+    return qmc.Sobol(d, scramble=True, seed=seed).random_base2(m)[:n]
+
+
+def box_samples(lo, hi, n: int, seed: int = 0) -> np.ndarray:
+    """Dense grid (d = 2) or scrambled Sobol points (d != 2) in the box; shape (~n, d)."""
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    d = lo.shape[0]
+    if d == 2:
+        m = max(int(math.ceil(math.sqrt(n))), 2)
+        g0, g1 = np.meshgrid(np.linspace(lo[0], hi[0], m), np.linspace(lo[1], hi[1], m))
+        return np.column_stack([g0.ravel(), g1.ravel()])
+    return lo + (hi - lo) * _sobol(n, d, seed)
+
+
+def sphere_samples(center, radius: float, n: int, seed: int = 0) -> np.ndarray:
+    """``n`` points on the sphere ``|x - center| = radius``, shape (n, d)."""
+    from scipy.stats import norm
+
+    center = np.asarray(center, float)
+    d = center.shape[0]
+    if d == 1:
+        return center + radius * np.array([[-1.0], [1.0]])
+    if d == 2:
+        t = 2 * np.pi * (np.arange(n) + 0.5) / n
+        U = np.column_stack([np.cos(t), np.sin(t)])
+    else:
+        U = norm.ppf(np.clip(_sobol(n, d, seed + 1), 1e-12, 1 - 1e-12))
+        U /= np.linalg.norm(U, axis=1, keepdims=True)
+    return center + radius * U
+
+
+def vdot_stats(field, X: np.ndarray, attractor: np.ndarray, length: float) -> tuple[dict, np.ndarray]:
+    """Statistics of ``Vdot = (xi - xi*)^T f(xi)`` on samples ``X`` (n, d); also returns ``f(X)``."""
+    E = X - attractor
+    e2 = np.einsum("ni,ni->n", E, E)
+    keep = e2 > (1e-9 * length) ** 2  # 0/0 at the attractor itself
+    with np.errstate(over="ignore", invalid="ignore"):
+        F = np.asarray(field(X), dtype=float)
+    finite = np.all(np.isfinite(F), axis=1)
+    vd = np.einsum("ni,ni->n", E, F)
+    ratio = np.full(X.shape[0], -np.inf)
+    ok = keep & finite
+    ratio[ok] = vd[ok] / e2[ok]
+    positive = ok & (vd > VDOT_COS_TOL * np.sqrt(e2) * np.linalg.norm(F, axis=1))
+    i = int(np.argmax(ratio)) if ok.any() else 0
+    stats = {
+        "n": int(ok.sum()), "n_nonfinite": int((keep & ~finite).sum()),
+        "max_ratio": float(ratio[i]) if ok.any() else None, "worst_point": X[i].tolist(),
+        "n_positive": int(positive.sum()), "fraction_positive": float(positive.sum() / max(ok.sum(), 1)),
+    }
+    return stats, F
+
+
+# ------------------------------------------------------------------ equilibria
+def _jacobian_fn(field, length: float):
+    if isinstance(field, GMRField):
+        return field.jacobian
+    return lambda X: numerical_jacobian(field, X, length)
+
+
+def _classify(eig: np.ndarray) -> str:
+    re = eig.real
+    if np.all(re < 0):
+        return "stable"
+    if np.all(re > 0):
+        return "unstable"
+    if np.any(re > 0) and np.any(re < 0):
+        return "saddle"
+    return "degenerate"
+
+
+def find_equilibria(field, seeds: np.ndarray, attractor: np.ndarray, length: float,
+                    speed: float) -> list:
+    """Roots of ``f`` from ``seeds`` (scipy ``root``) away from the attractor, deduplicated."""
+    from scipy.optimize import root
+
+    jac = _jacobian_fn(field, length)
+    found = []
+    with np.errstate(all="ignore"):
+        for x0 in seeds[:N_ROOT_SEEDS]:
+            sol = root(lambda x: np.asarray(field(x[None]), float)[0], x0,
+                       jac=lambda x: jac(x[None])[0], method="hybr")
+            x = sol.x
+            if not np.all(np.isfinite(x)):
+                continue
+            fx = float(np.linalg.norm(np.asarray(field(x[None]), float)[0]))
+            dist = float(np.linalg.norm(x - attractor))
+            if fx > EQUILIBRIUM_TOL_REL * speed or dist <= SPURIOUS_MIN_DIST_REL * length:
+                continue
+            if any(np.linalg.norm(x - e["location"]) <= DEDUP_REL * length for e in found):
+                continue
+            eig = np.linalg.eigvals(jac(x[None])[0])
+            found.append({"location": x, "speed": fx, "distance_to_attractor": dist,
+                          "jacobian_eigenvalues": [[float(v.real), float(v.imag)] for v in eig],
+                          "type": _classify(eig)})
+    for e in found:
+        e["location"] = e["location"].tolist()
+    return found
+
+
+def _eig_dict(J: np.ndarray) -> dict:
+    w, V = np.linalg.eig(J)
+    return {"eigenvalues": [[float(v.real), float(v.imag)] for v in w],
+            "eigenvectors": [[[float(c.real), float(c.imag)] for c in V[:, i]] for i in range(len(w))],
+            "jacobian": J.tolist(), "type": _classify(w)}
+
+
+def _worth_extending(result: RolloutResult, field, speed: float) -> np.ndarray:
+    """Stalled rollouts not sitting at an equilibrium (those go to the root finder instead)."""
+    with np.errstate(all="ignore"):
+        v = np.linalg.norm(np.asarray(field(result.end_points), float), axis=1)
+    return result.stalled & np.isfinite(v) & (v > EXTEND_MIN_SPEED_REL * speed)
+
+
+# ---------------------------------------------------------------------- main
+def verify(model_or_field, demos: Demos | None = None, *, attractor=None, margin: float = 0.0,
+           n_samples: int = 100_000, box_scale: float = 3.0, far_scale: float = 100.0,
+           n_random_starts: int = 64, seed: int = 0, rollouts: bool = True) -> VerificationReport:
+    """Verify the stability of a GMM (certificate + sampled checks) or any vector field.
+
+    Parameters
+    ----------
+    model_or_field : GMM or callable
+        A GMM, or ``f(X: (n, d)) -> (n, d)`` (then ``attractor`` is required).
+    demos : Demos, optional
+        Sets the data extent box (else the model's ``mu_x +- 3 sqrt(diag Sigma_x)``), the
+        demo starts of the rollouts and their time limit.
+    attractor : array_like, shape (n_dims,), optional
+        Defaults to the model's attractor.
+    margin : float
+        Condition (b) requires ``lambda_max(A_k + A_k^T) <= -margin`` (1/time, user units);
+        with 0, strict negativity beyond ``NEGDEF_TOL_REL``.
+    n_samples : int
+        ``Vdot`` samples in the box (grid for d = 2, Sobol otherwise); the far spheres get
+        ``n_samples // 10`` each.
+    box_scale, far_scale : float
+        Sample box = data box enlarged ``box_scale`` times about its centre; far spheres at
+        ``sqrt(far_scale)`` and ``far_scale`` times the extent radius around ``xi*``.
+    n_random_starts : int
+        Rollout starts drawn (Sobol) in the sample box, besides the demo starts.
+    seed : int
+    rollouts : bool
+        Run the rollout and spurious-equilibrium checks.
+
+    Returns
+    -------
+    VerificationReport
+    """
+    t_all = time.perf_counter()
+    is_gmm = isinstance(model_or_field, GMM)
+    if not is_gmm and not callable(model_or_field):
+        raise InputError(f"Expected a GMM or a callable f(X) -> Xd, got {type(model_or_field).__name__}")
+    if attractor is None:
+        if not is_gmm:
+            raise InputError("Expected attractor with shape (n_dims,) for a plain vector field, got None")
+        attractor = model_or_field.attractor
+    attractor = as_array("attractor", attractor, 1, "(n_dims,)")
+    d = attractor.shape[0]
+    if is_gmm and model_or_field.n_dims != d:
+        raise InputError(f"Expected attractor with shape ({model_or_field.n_dims},), got ({d},)")
+    if not (isinstance(margin, (int, float)) and math.isfinite(margin) and margin >= 0):
+        raise InputError(f"Expected margin >= 0 (1/time), got {margin!r}")
+    n_samples = check_positive_int("n_samples", n_samples, 16)
+    n_random_starts = check_positive_int("n_random_starts", n_random_starts, 0)
+    for name, value in (("box_scale", box_scale), ("far_scale", far_scale)):
+        if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 1):
+            raise InputError(f"Expected {name} >= 1, got {value!r}")
+    if demos is not None:
+        if not isinstance(demos, Demos):
+            raise InputError(f"Expected demos as a Demos object, got {type(demos).__name__}")
+        if demos.n_dims != d:
+            raise InputError(f"Expected demos with {d} dimensions like the attractor, got {demos.n_dims}")
+    f = as_field(model_or_field)
+    probe = np.asarray(f(attractor[None]), dtype=float)
+    if probe.shape != (1, d):
+        raise InputError(f"Expected the field to return shape (n, {d}) for X of shape (1, {d}), "
+                         f"got {probe.shape}")
+
+    # extent: the data box, always containing the attractor
+    if demos is not None:
+        pts = np.vstack([demos.X, attractor[None]])
+        lo, hi = pts.min(axis=0), pts.max(axis=0)
+    elif is_gmm:
+        mx = model_or_field.means[:, :d]
+        sd = np.sqrt(np.diagonal(model_or_field.covariances[:, :d, :d], axis1=1, axis2=2))
+        lo = np.minimum((mx - 3 * sd).min(axis=0), attractor)
+        hi = np.maximum((mx + 3 * sd).max(axis=0), attractor)
+    else:
+        raise InputError("Expected demos for a plain vector field (they set the sample box), got None")
+    span = np.maximum(hi - lo, 1e-6 * max(float(np.max(hi - lo)), 1.0))
+    hi = lo + span
+    corners = np.array([lo, hi])
+    length = float(np.linalg.norm(np.max(np.abs(corners - attractor), axis=0)))
+    blo, bhi = _box(lo, hi, box_scale)
+    extent = {"data_lo": lo, "data_hi": hi, "box_lo": blo, "box_hi": bhi, "radius": length,
+              "far_radii": [math.sqrt(far_scale) * length, far_scale * length]}
+
+    checks, components, timings = [], [], {}
+    certified = False
+    t0 = time.perf_counter()
+    if is_gmm:
+        checks, components = certificate(model_or_field, attractor, float(margin), length)
+        certified = all(c.passed for c in checks)
+    timings["certificate"] = time.perf_counter() - t0
+
+    # sampled Lyapunov derivative
+    t0 = time.perf_counter()
+    Xbox = box_samples(blo, bhi, n_samples, seed)
+    vdot = {}
+    vdot["box"], Fbox = vdot_stats(f, Xbox, attractor, length)
+    n_far = max(n_samples // 10, 16)
+    for label, r in zip(("far_sqrt", "far"), extent["far_radii"], strict=True):
+        vdot[label], _ = vdot_stats(f, sphere_samples(attractor, r, n_far, seed), attractor, length)
+    speeds = np.linalg.norm(Fbox, axis=1)
+    speed = float(np.median(speeds[np.isfinite(speeds)])) if np.any(np.isfinite(speeds)) else 1.0
+    speed = speed if speed > 0 else 1.0
+    f_star = float(np.linalg.norm(probe[0]))
+    checks.append(Check("attractor_equilibrium", f_star, ATTRACTOR_EQ_TOL_REL * speed,
+                        f_star <= ATTRACTOR_EQ_TOL_REL * speed, "|f(xi*)| vs median speed in the box"))
+    for label, st in vdot.items():
+        checks.append(Check(f"vdot_{label}", st["max_ratio"], 0.0, st["n_positive"] == 0,
+                            f"max Vdot/|xi - xi*|^2 over {st['n']} samples; {st['n_positive']} positive"))
+    jac = _jacobian_fn(f, length)
+    attractor_jacobian = _eig_dict(jac(attractor[None])[0])
+    timings["vdot"] = time.perf_counter() - t0
+
+    roll_stats, spurious, result = {}, [], None
+    if rollouts:
+        t0 = time.perf_counter()
+        demo_starts = (np.array([dm.positions[0] for dm in demos.demos]) if demos is not None
+                       else np.zeros((0, d)))
+        rand = blo + (bhi - blo) * _sobol(n_random_starts, d, seed + 2) if n_random_starts else \
+            np.zeros((0, d))
+        starts = np.vstack([demo_starts, rand])
+        if starts.shape[0] == 0:
+            starts = blo + (bhi - blo) * _sobol(8, d, seed + 2)
+        dt, max_time = auto_settings(f, starts, attractor)
+        if demos is not None:
+            max_time = ROLLOUT_TIME_FACTOR * max(float(dm.times[-1] - dm.times[0]) for dm in demos.demos)
+        dt = max(dt, max_time / ROLLOUT_MAX_STEPS)
+        result = rollout(f, starts, attractor=attractor, dt=dt, max_time=max_time,
+                         tol=ROLLOUT_TOL_REL * length, divergence_factor=10 * far_scale)
+        result = extend(f, result, attractor, ROLLOUT_EXTEND_FACTOR * max_time,
+                        which=_worth_extending(result, f, speed))
+        nd = demo_starts.shape[0]
+        conv = result.converged
+        roll_stats = {
+            "n_demo": nd, "demo_converged": int(conv[:nd].sum()), "n_random": int(len(conv) - nd),
+            "random_converged": int(conv[nd:].sum()), "diverged": int(result.diverged.sum()),
+            "stalled": int(result.stalled.sum()), "dt": result.dt, "max_time": result.max_time,
+            "tol": result.tol, "divergence_radius": result.divergence_radius,
+            "starts": starts, "converged": conv, "diverged_mask": result.diverged,
+            "final_distance": result.final_distance,
+        }
+        if nd:
+            checks.append(Check("rollouts_demo_starts", float(conv[:nd].mean()), 1.0,
+                                bool(conv[:nd].all()), f"fraction of {nd} demo starts converged"))
+        if len(conv) > nd:
+            checks.append(Check("rollouts_random_starts", float(conv[nd:].mean()), 1.0,
+                                bool(conv[nd:].all()),
+                                f"fraction of {len(conv) - nd} random box starts converged"))
+        checks.append(Check("rollouts_diverged", float(result.diverged.sum()), 0.0,
+                            not result.diverged.any(), "rollouts leaving the divergence radius"))
+        # seeds: end points of stalled rollouts, then the slowest box samples away from xi*
+        ends = result.end_points[result.stalled]
+        far = np.linalg.norm(Xbox - attractor, axis=1) > SPURIOUS_MIN_DIST_REL * length
+        slow = Xbox[far][np.argsort(speeds[far])[:8]] if far.any() else np.zeros((0, d))
+        spurious = find_equilibria(f, np.vstack([ends, slow]), attractor, length, speed)
+        checks.append(Check("spurious_equilibria", float(len(spurious)), 0.0, not spurious,
+                            "equilibria other than xi* (root finder from rollout end points)"))
+        timings["rollouts"] = time.perf_counter() - t0
+    timings["total"] = time.perf_counter() - t_all
+    settings = {"margin": float(margin), "n_samples": n_samples, "box_scale": box_scale,
+                "far_scale": far_scale, "n_random_starts": n_random_starts, "seed": seed,
+                "rollouts": rollouts, "median_speed": speed}
+    return VerificationReport(certified, is_gmm, checks, components, vdot, roll_stats, spurious,
+                              attractor, attractor_jacobian, extent, settings, timings, result)

@@ -1,0 +1,80 @@
+import inspect
+
+import numpy as np
+import pytest
+
+from seds_casadi.data import synthetic_nonlinear
+from seds_casadi.estimator import SEDS
+from seds_casadi.exceptions import InputError
+from seds_casadi.init import fit_em, stabilize
+from seds_casadi.metrics import eq23
+from seds_casadi.solve import DEFAULT_MARGIN
+
+# Curl-field demos (data.curl_field): curved but globally stable, d = 2, 3 demos x 150 samples.
+DEMOS = synthetic_nonlinear([[3.0, 0.5], [-1.0, 3.0], [2.0, -2.5]], n_steps=150, dt=0.02)
+
+
+@pytest.fixture(scope="module")
+def fitted():
+    return SEDS(n_components=3).fit(DEMOS)
+
+
+def test_estimator_returns_certified_accurate_model(fitted):
+    assert fitted.verification_.certified
+    assert fitted.model_.meta["verification"] == fitted.verification_.statement
+    assert fitted.n_components_ == 3
+    e = eq23(DEMOS.Xd, fitted.predict(DEMOS.X))
+    # A 3-component SEDS model of this smooth field: measured e ~ 0.05; Algorithm 1's guess is
+    # above 0.3, so the bound checks that the solve learned the curvature.
+    assert e < 0.15
+    guess = stabilize(fit_em(DEMOS.X, DEMOS.Xd, 3, random_state=0), DEMOS.target, DEFAULT_MARGIN)
+    assert e < eq23(DEMOS.Xd, guess.velocity(DEMOS.X))
+
+
+def test_fit_with_arrays_matches_fit_with_demos(fitted):
+    other = SEDS(n_components=3).fit(DEMOS.X, DEMOS.Xd, attractor=DEMOS.target)
+    np.testing.assert_allclose(other.model_.means, fitted.model_.means, rtol=1e-6, atol=1e-8)
+
+
+def test_mse_objective_fits_too():
+    est = SEDS(n_components=2, objective="mse").fit(DEMOS)
+    assert est.verification_.certified
+    assert eq23(DEMOS.Xd, est.predict(DEMOS.X)) < 0.3
+
+
+def test_init_only_stores_and_params_round_trip():
+    est = SEDS(n_components="bic", objective="mse", n_starts=2)
+    assert est.get_params()["n_components"] == "bic"
+    assert not hasattr(est, "model_")
+    est.set_params(n_starts=3)
+    assert est.n_starts == 3
+    with pytest.raises(InputError, match="Unknown parameter 'n_start'"):
+        est.set_params(n_start=3)
+
+
+def test_unknown_keyword_arguments_are_rejected():
+    # python-control's kwargs meta-test: no public entry point swallows **kwargs
+    from seds_casadi import estimator, selection
+
+    for fn in (SEDS.__init__, SEDS.fit, selection.fit_seds, selection.multistart):
+        kinds = {p.kind for p in inspect.signature(fn).parameters.values()}
+        assert inspect.Parameter.VAR_KEYWORD not in kinds, fn
+    with pytest.raises(TypeError):
+        estimator.SEDS(n_component=3)
+
+
+@pytest.mark.parametrize("kwargs, args, match", [
+    ({"objective": "em"}, (DEMOS,), "objective 'likelihood', 'mse' or 'direction'"),
+    ({"n_components": 0}, (DEMOS,), "n_components as an integer >= 1 or 'bic'"),
+    ({}, (DEMOS.X,), "Expected Xd"),
+    ({}, (DEMOS.X, DEMOS.Xd[:-1]), "Xd with shape"),
+    ({}, (DEMOS.X, DEMOS.Xd, [0.0]), "attractor with shape"),
+])
+def test_bad_fit_inputs(kwargs, args, match):
+    with pytest.raises(InputError, match=match):
+        SEDS(**kwargs).fit(*args)
+
+
+def test_predict_before_fit():
+    with pytest.raises(InputError, match="not fitted"):
+        SEDS().predict(np.zeros((1, 2)))

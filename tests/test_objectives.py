@@ -1,0 +1,84 @@
+"""CasADi objectives against their numpy references; structured Hessian against CasADi AD."""
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from seds_casadi.exceptions import InputError
+from seds_casadi.objectives import numpy_objective
+from seds_casadi.parametrize import Scaling, blocks_from_theta, model_from_blocks
+from seds_casadi.problem import build_problem
+from tests.test_parametrize import random_theta
+from tests.tolerances import TOL_EXACT
+
+
+def _data(rng, T, d):
+    X = rng.standard_normal((T, d)) * 3 + 2
+    Xd = rng.standard_normal((T, d)) * 0.5
+    attractor = rng.standard_normal(d)
+    return X, Xd, attractor
+
+
+@pytest.mark.parametrize("objective", ["likelihood", "mse", "direction"])
+@pytest.mark.parametrize("K,d", [(1, 1), (3, 2), (2, 3)])
+def test_casadi_objective_equals_numpy(objective, K, d):
+    rng = np.random.default_rng(7 * K + d)
+    T = 40
+    X, Xd, attractor = _data(rng, T, d)
+    pb = build_problem(K, d, T, objective=objective, margin=0.1)
+    sc = Scaling.from_data(X, Xd, attractor)
+    p = pb.parameters(X, Xd, sc)
+    Xs, Xds = sc.data(X, Xd)
+    for _ in range(3):
+        theta = random_theta(pb.layout, rng)
+        f = float(pb.eval_fg(theta, p)[0])
+        priors, mu, sx, A, sr = blocks_from_theta(theta, pb.layout, pb.cov_floor,
+                                                  pb.margin * sc.rate, pb.delta)
+        sr = np.stack([np.eye(d)] * K) if sr is None else sr
+        model = model_from_blocks(priors, mu, sx, A, sr, np.zeros(d))
+        ref = numpy_objective(model, Xs, Xds, objective)
+        assert abs(f - ref) <= TOL_EXACT * max(1.0, abs(ref))
+
+
+def test_minor_constraints_match_numpy():
+    rng = np.random.default_rng(2)
+    X, Xd, attractor = _data(rng, 20, 3)
+    pb = build_problem(2, 3, 20, objective="mse", margin=0.2)
+    sc = Scaling.from_data(X, Xd, attractor)
+    theta = random_theta(pb.layout, rng)
+    g = np.asarray(pb.eval_fg(theta, pb.parameters(X, Xd, sc))[1]).ravel()
+    A = blocks_from_theta(theta, pb.layout, pb.cov_floor, 0.2 * sc.rate, pb.delta)[3]
+    expected = []
+    for k in range(2):
+        M = -(A[k] + A[k].T) - 0.2 * sc.rate * np.eye(3)
+        expected += [np.linalg.det(M[:j, :j]) for j in (1, 2, 3)]
+    assert np.allclose(g, expected, rtol=TOL_EXACT, atol=TOL_EXACT)
+
+
+@pytest.mark.parametrize("K,d", [(1, 2), (3, 2), (2, 1)])
+def test_structured_hessian_equals_casadi_ad(K, d):
+    rng = np.random.default_rng(K + 5 * d)
+    T = 30
+    X, Xd, attractor = _data(rng, T, d)
+    pb = build_problem(K, d, T, objective="likelihood", margin=0.05)
+    p = pb.parameters(X, Xd, Scaling.from_data(X, Xd, attractor))
+    x, pp, lam = pb.nlp["x"], pb.nlp["p"], ca.MX.sym("lam", pb.lbg.size)
+    lag = 0.7 * pb.nlp["f"] + ca.dot(lam, pb.nlp["g"])
+    auto = ca.Function("auto", [x, pp, lam], [ca.hessian(lag, x)[0]])
+    theta = random_theta(pb.layout, rng)
+    lam_g = rng.standard_normal(pb.lbg.size)
+    H_auto = np.asarray(auto(theta, p, lam_g))
+    H = np.asarray(pb.hess_lag(theta, p, 0.7, lam_g))
+    H = H + np.triu(H, 1).T
+    # summation order differs: exact algebra up to the Hessian's magnitude
+    assert np.abs(H - H_auto).max() <= TOL_EXACT * max(1.0, np.abs(H_auto).max())
+    H_full = np.asarray(pb.hess_full(theta, p, 0.7, lam_g))
+    assert np.allclose(H_full, H, rtol=0, atol=TOL_EXACT * max(1.0, np.abs(H).max()))
+
+
+def test_numpy_objective_rejects_unknown_objective():
+    from seds_casadi.model import GMM
+
+    m = GMM([1.0], [[0.0, 0.0]], [[[1.0, -1.0], [-1.0, 2.0]]], [0.0])
+    with pytest.raises(InputError, match="objective in .* got 'entropy'"):
+        numpy_objective(m, [[1.0]], [[0.0]], "entropy")

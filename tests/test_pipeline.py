@@ -1,0 +1,73 @@
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from seds_casadi.cli import main
+from tests.test_problem_file import GOOD, write
+
+ROOT = Path(__file__).resolve().parent.parent
+RUN_FILES = ("model.json", "solve.json", "verify.json", "report.md", "report.html", "ipopt.log")
+
+SEDS_PROBLEM = GOOD.replace('kind = "em"', 'kind = "likelihood"').replace(
+    "n_components = 3", "n_components = 2") + """
+[constraints]
+margin = 0.01
+[solver]
+name = "ipopt"
+"""
+
+
+def run_cli(*argv):
+    return subprocess.run([sys.executable, "-m", "seds_casadi.cli", *argv], capture_output=True,
+                          text=True, timeout=600)
+
+
+def test_solve_writes_every_file_of_the_run_folder(tmp_path):
+    problem = write(tmp_path, SEDS_PROBLEM)
+    out = tmp_path / "run"
+    proc = run_cli("solve", str(problem), "--out", str(out))
+    assert proc.returncode == 0, proc.stderr
+    for name in RUN_FILES:
+        assert (out / name).is_file(), name
+    assert "EXIT" in (out / "ipopt.log").read_text()
+    solve = json.loads((out / "solve.json").read_text())
+    assert solve["status"] == "optimal"
+    assert solve["selection"]["n_components"] == 2
+    assert json.loads((out / "verify.json").read_text())["certified"] is True
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".run-")]  # staging removed
+    assert "[seds-casadi]" in proc.stderr  # progress lines
+
+
+def test_forced_iteration_limit_exits_2_and_still_writes_a_feasible_model(tmp_path):
+    problem = write(tmp_path, SEDS_PROBLEM + "[solver.ipopt]\nmax_iter = 1\n")
+    out = tmp_path / "run"
+    proc = run_cli("solve", str(problem), "--out", str(out))
+    assert proc.returncode == 2, proc.stderr
+    model = json.loads((out / "model.json").read_text())
+    assert "best feasible" in model["meta"]["warning"]
+    assert json.loads((out / "verify.json").read_text())["certified"] is True
+    assert json.loads((out / "solve.json").read_text())["status"] == "user_limit"
+
+
+def test_v1_problem_file_still_solves_unchanged(tmp_path):
+    out = tmp_path / "gmr"
+    proc = run_cli("solve", str(ROOT / "problems" / "lasa_angle_gmr.toml"), "--out", str(out))
+    assert proc.returncode in (0, 1), proc.stderr  # GMR: solved, certified or not
+    assert json.loads((out / "solve.json").read_text())["objective"] == "em"
+
+
+def test_em_with_solver_section_is_rejected(tmp_path, capsys):
+    problem = write(tmp_path, GOOD + "[solver]\nname = \"sqp\"\n")
+    assert main(["solve", str(problem), "--out", str(tmp_path / "x")]) == 3
+    assert "takes no [constraints] or [solver]" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_bundled_problems_solve(tmp_path):
+    for problem in sorted((ROOT / "problems").glob("*.toml")):
+        proc = run_cli("solve", str(problem), "--out", str(tmp_path / problem.stem))
+        expected = (0, 1) if "gmr" in problem.stem else (0,)
+        assert proc.returncode in expected, (problem.name, proc.stderr)

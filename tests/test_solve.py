@@ -1,0 +1,154 @@
+"""solve(): recovery of a known linear DS, failure semantics, logs, reuse, properties."""
+
+import json
+import warnings
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from seds_casadi.data import synthetic_linear, synthetic_nonlinear
+from seds_casadi.exceptions import InputError, SolverError
+from seds_casadi.init import fit_em, stabilize
+from seds_casadi.model import GMM
+from seds_casadi.problem import build_problem
+from seds_casadi.solve import DEFAULT_MARGIN, SolverWarning, map_status, solve
+from seds_casadi.verify import verify
+from tests.tolerances import TOL_SOLVER, TOL_STAT
+
+# True system: lambda_max(A + A^T) = -2.79, far beyond DEFAULT_MARGIN (1e-3).
+A_TRUE = np.array([[-2.0, 1.0], [-0.5, -1.5]])
+TARGET = np.array([1.0, -2.0])
+STARTS = [[3.0, 1.0], [-2.0, 2.0], [0.0, -4.0]]
+NOISE = 0.01  # velocity noise std; T = 3 demos x 100 steps = 300 samples
+
+
+@pytest.fixture(scope="module")
+def linear_demos():
+    return synthetic_linear(A_TRUE, TARGET, STARTS, dt=0.01, n_steps=100, noise=NOISE)
+
+
+def _guess(demos, K, margin=DEFAULT_MARGIN, seed=0):
+    return stabilize(fit_em(demos.X, demos.Xd, K, attractor=demos.target, random_state=seed),
+                     margin=margin)
+
+
+@pytest.mark.parametrize("objective", ["likelihood", "mse"])
+def test_k1_recovers_linear_system(linear_demos, objective):
+    d = linear_demos
+    res = solve(d.X, d.Xd, d.target, _guess(d, 1), objective=objective)
+    assert res.status == "optimal"
+    A_hat = res.model.linear_systems()[0][0]
+    assert np.linalg.norm(A_hat - A_TRUE) / np.linalg.norm(A_TRUE) < TOL_STAT
+    assert verify(res.model, margin=DEFAULT_MARGIN, rollouts=False).certified
+
+
+def test_logs_and_solve_json(linear_demos, tmp_path):
+    d = linear_demos
+    res = solve(d.X, d.Xd, d.target, _guess(d, 2), out_dir=tmp_path, seed=3)
+    log = (tmp_path / "ipopt.log").read_text()
+    assert "EXIT:" in log
+    info = json.loads((tmp_path / "solve.json").read_text())
+    assert info["status"] == res.status == "optimal"
+    assert info["iterations"] == res.iterations > 0
+    assert len(info["history"]) == res.iterations + 1
+    assert {"objective", "inf_pr", "inf_du"} <= set(info["history"][0])
+    assert info["timings"]["build_s"] > 0 and info["timings"]["solve_s"] > 0
+    assert info["versions"]["casadi"] and info["info"]["seed"] == 3
+    assert info["n_parameters"] == 2 * (1 + 2 * 2 * 3)
+    assert info["min_minor"] >= res.info["delta"] * (1 - TOL_SOLVER)
+    assert info["log_path"].endswith("ipopt.log")
+
+
+def test_max_iter_one_is_user_limit_and_feasible(linear_demos, tmp_path):
+    d = linear_demos
+    guess = _guess(d, 2)
+    with pytest.warns(SolverWarning, match="user_limit"):
+        res = solve(d.X, d.Xd, d.target, guess, solver_options={"max_iter": 1}, out_dir=tmp_path)
+    assert res.status == "user_limit" and res.raw_status == "Maximum_Iterations_Exceeded"
+    assert res.returned_best_feasible
+    assert res.objective_value <= res.initial_objective_value
+    assert verify(res.model, margin=DEFAULT_MARGIN, rollouts=False).certified
+    assert "EXIT:" in (tmp_path / "ipopt.log").read_text()
+    with pytest.raises(SolverError, match="user_limit"):
+        solve(d.X, d.Xd, d.target, guess, solver_options={"max_iter": 1}, strict=True)
+
+
+def test_infeasible_initial_guess_is_rejected(linear_demos):
+    d = linear_demos
+    em = fit_em(d.X, d.Xd, 1, attractor=d.target)
+    bad = GMM(em.priors, em.means, em.covariances, em.attractor)  # (a) fails for EM
+    with pytest.raises(InputError, match="initial guess feasible"):
+        solve(d.X, d.Xd, d.target, bad)
+
+
+def test_problem_is_reused_without_rebuilding(linear_demos):
+    d = linear_demos
+    pb = build_problem(2, 2, d.X.shape[0], objective="mse")
+    assert pb.solver("ipopt") is pb.solver("ipopt")
+    r1 = solve(d.X, d.Xd, d.target, _guess(d, 2, seed=0), objective="mse", problem=pb)
+    # new data of the same size (other noise) and a new guess: same built solver
+    other = synthetic_linear(A_TRUE * 1.5, TARGET, STARTS, n_steps=100, noise=0.02,
+                             random_state=4)
+    r2 = solve(other.X, other.Xd, other.target, _guess(other, 2, seed=1), objective="mse",
+               problem=pb)
+    assert r2.timings["build_s"] == 0.0 and r1.status == r2.status == "optimal"
+    truth = (other.X - TARGET) @ (1.5 * A_TRUE).T  # fitted to the new data, not the old
+    err = np.linalg.norm(r2.model.velocity(other.X) - truth) / np.linalg.norm(truth)
+    assert err < TOL_STAT
+    with pytest.raises(InputError, match="Expected a problem for"):
+        solve(d.X, d.Xd, d.target, _guess(d, 2), objective="likelihood", problem=pb)
+
+
+@pytest.mark.parametrize("solver", ["ipopt-lbfgs", "sqp"])
+def test_other_solvers_return_certified_models(linear_demos, solver, tmp_path):
+    d = linear_demos
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", SolverWarning)
+        res = solve(d.X, d.Xd, d.target, _guess(d, 2), objective="mse", solver=solver,
+                    out_dir=tmp_path)
+    assert res.status in ("optimal", "optimal_inaccurate", "user_limit")
+    assert res.objective_value < res.initial_objective_value
+    assert verify(res.model, margin=DEFAULT_MARGIN, rollouts=False).certified
+    assert (tmp_path / ("ipopt.log" if solver.startswith("ipopt") else "sqp.log")).exists()
+
+
+def test_direction_and_cholesky_encoding(linear_demos):
+    d = linear_demos
+    for objective, encoding in (("direction", "minors"), ("likelihood", "cholesky")):
+        res = solve(d.X, d.Xd, d.target, _guess(d, 2), objective=objective, encoding=encoding)
+        assert res.status == "optimal"
+        assert res.objective_value < res.initial_objective_value
+        assert verify(res.model, margin=DEFAULT_MARGIN, rollouts=False).certified
+
+
+def test_status_table():
+    assert map_status("Solve_Succeeded") == "optimal"
+    assert map_status("Solved_To_Acceptable_Level") == "optimal_inaccurate"
+    assert map_status("Maximum_Iterations_Exceeded") == "user_limit"
+    assert map_status("Infeasible_Problem_Detected") == "infeasible"
+    assert map_status("Something_New") == "solver_error"
+
+
+@settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(seed=st.integers(0, 10_000), K=st.integers(1, 2),
+       objective=st.sampled_from(["likelihood", "mse"]), nonlinear=st.booleans(),
+       margin=st.sampled_from([1e-3, 0.05]))
+def test_property_certified_and_improving(seed, K, objective, nonlinear, margin):
+    rng = np.random.default_rng(seed)
+    starts = rng.uniform(-3, 3, size=(2, 2))
+    starts[np.linalg.norm(starts, axis=1) < 0.5] += 1.0
+    if nonlinear:
+        demos = synthetic_nonlinear(starts, dt=0.02, n_steps=60, noise=0.01, random_state=seed)
+    else:
+        M = rng.standard_normal((2, 2))
+        A = -(M @ M.T + 0.5 * np.eye(2)) + 0.5 * (M - M.T)
+        demos = synthetic_linear(A, rng.standard_normal(2), starts, dt=0.02, n_steps=60,
+                                 noise=0.01, random_state=seed)
+    guess = _guess(demos, K, margin=margin, seed=seed)
+    res = solve(demos.X, demos.Xd, demos.target, guess, objective=objective, margin=margin)
+    assert verify(res.model, margin=margin, rollouts=False).certified
+    assert res.objective_value <= res.initial_objective_value
+    assert res.status == "optimal"
+    assert res.objective_value < res.initial_objective_value
