@@ -133,6 +133,19 @@ def _unpack(P, layout: Layout):
     return comps
 
 
+def _gmr_velocity(comps: list, x, ex):
+    """Symbolic GMR velocity ``sum_k h_k A_k (x - xi*)`` (eq. 9 with (a) eliminated)."""
+    if len(comps) == 1:
+        return comps[0]["A"] @ ex
+    logw = []
+    for c in comps:
+        z = c["cxinv"] @ (x - c["mu"])
+        logw.append(c["cx"] - 0.5 * ca.dot(z, z))
+    lw = ca.vertcat(*logw)
+    h = ca.exp(lw - ca.logsumexp(lw))
+    return sum(h[k] * (c["A"] @ ex) for k, c in enumerate(comps))
+
+
 def sample_function(layout: Layout, objective: str) -> ca.Function:
     """One sample's loss ``(x (d), xd (d), xs (d), P) -> loss`` as an SX Function."""
     if objective not in OBJECTIVES:
@@ -150,16 +163,7 @@ def sample_function(layout: Layout, objective: str) -> ca.Function:
             terms.append(c["cx"] + c["cr"] - 0.5 * (ca.dot(z, z) + ca.dot(y, y)))
         loss = -ca.logsumexp(ca.vertcat(*terms)) if len(terms) > 1 else -terms[0]
     else:
-        logw = []
-        for c in comps:
-            z = c["cxinv"] @ (x - c["mu"])
-            logw.append(c["cx"] - 0.5 * ca.dot(z, z))
-        if len(comps) > 1:
-            lw = ca.vertcat(*logw)
-            h = ca.exp(lw - ca.logsumexp(lw))
-            f = sum(h[k] * (c["A"] @ ex) for k, c in enumerate(comps))
-        else:
-            f = comps[0]["A"] @ ex
+        f = _gmr_velocity(comps, x, ex)
         if objective == "mse":
             loss = 0.5 * ca.dot(f - xd, f - xd)
         else:
@@ -167,6 +171,35 @@ def sample_function(layout: Layout, objective: str) -> ca.Function:
             loss = 1.0 - ca.dot(f, u) / ca.sqrt(ca.dot(f, f) + DIRECTION_EPS**2)
     return ca.Function(f"{objective}_sample", [x, xd, xs, P], [loss], ["x", "xd", "xs", "P"],
                        ["loss"])
+
+
+def residual_jacobian_function(layout: Layout) -> ca.Function:
+    """One sample's MSE residual Jacobian ``J = d(f(x) - xd)/dP``, ``(x, xd, xs, P) -> (d, n_P)``.
+
+    Summing ``J^T J`` over the samples gives the Gauss-Newton Hessian of the MSE in ``P``
+    (the residual-curvature term dropped, as in CasADi's sysid example).
+    """
+    d = layout.n_dims
+    x, xd, xs = ca.SX.sym("x", d), ca.SX.sym("xd", d), ca.SX.sym("xs", d)
+    P = ca.SX.sym("P", packed_size(layout))
+    r = _gmr_velocity(_unpack(P, layout), x, x - xs) - xd
+    return ca.Function("mse_residual_jac", [x, xd, xs, P], [ca.jacobian(r, P)],
+                       ["x", "xd", "xs", "P"], ["J"])
+
+
+def sample_derivatives_function(layout: Layout, objective: str) -> ca.Function:
+    """One sample's loss gradient and Hessian in the packed terms ``P``.
+
+    ``(x, xd, xs, P) -> (grad (n_P, 1), hess (n_P, n_P))``; mapped and summed over the
+    samples they give the exact objective Hessian by the chain rule through ``P(theta)``.
+    """
+    d = layout.n_dims
+    x, xd, xs = ca.SX.sym("x", d), ca.SX.sym("xd", d), ca.SX.sym("xs", d)
+    P = ca.SX.sym("P", packed_size(layout))
+    loss = sample_function(layout, objective)(x, xd, xs, P)
+    hess, grad = ca.hessian(loss, P)
+    return ca.Function(f"{objective}_sample_derivatives", [x, xd, xs, P], [grad, hess],
+                       ["x", "xd", "xs", "P"], ["grad", "hess"])
 
 
 # ------------------------------------------------------------------ numpy reference

@@ -29,6 +29,8 @@ from .objectives import (
     n_features,
     natural_parameters,
     pair_weights,
+    residual_jacobian_function,
+    sample_derivatives_function,
     sample_function,
 )
 from .parametrize import ENCODINGS, OBJECTIVES, Layout, Scaling
@@ -43,11 +45,24 @@ DEFAULT_DELTA = 1e-8
 """Floor of the Sylvester minors of ``-(A + A^T) - margin I``, scaled units (rate^j)."""
 DEFAULT_COV_FLOOR = 1e-6
 """Covariance floor added to ``L L^T`` (scaled units, i.e. relative to the data variance)."""
+RATE_BOUND = 1e3
+"""Bound on the entries of ``A_k`` (scaled units, where the data's typical rate is ~1).
+
+Without it the likelihood is unbounded: a component on a few nearly deterministic samples
+drives ``|A_k|`` (hence ``Sigma_xd = A Sigma_x A^T + Sigma_r``) to ~1e6 and the joint
+covariance loses numerical definiteness (measured on LASA Angle, K = 6).
+"""
 SOLVERS = ("ipopt", "ipopt-lbfgs", "sqp")
+HESSIANS = ("exact", "gauss-newton")
+"""Solver option ``hessian``: ``"exact"`` (default) or, for MSE, ``"gauss-newton"``: about 4x
+cheaper per iteration on LASA, but it ends at "acceptable" accuracy on small synthetic
+problems and reached worse local minima on LASA CShape and Sine (docs/benchmarks.md)."""
 
 IPOPT_DEFAULTS = {
     "tol": 1e-6,
     "acceptable_tol": 1e-4,
+    "acceptable_iter": 0,  # no early "acceptable" exit: degenerate fits (redundant components)
+    # otherwise stop at 1e-4 with a worse objective than the 1e-6 solution
     "constr_viol_tol": 1e-10,
     "max_iter": 500,
     "mu_strategy": "monotone",  # adaptive stalled on LASA CShape (500 iterations)
@@ -163,6 +178,7 @@ class SEDSProblem:
     eval_fg: ca.Function
     hess_lag: ca.Function | None = None  # triu, for Ipopt
     hess_full: ca.Function | None = None  # symmetric, for sqpmethod
+    gauss_newton: tuple | None = None  # (triu, full) Gauss-Newton Lagrangian Hessian, MSE only
     _solvers: dict = field(default_factory=dict, repr=False)
 
     @property
@@ -199,6 +215,27 @@ class SEDSProblem:
         Xs, Xds = scaling.data(X, Xd)
         return np.concatenate([Xs.ravel(), Xds.ravel(), np.zeros(d),
                                [self.margin * scaling.rate]])
+
+    def bounds(self, theta0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Box bounds on ``theta``: ``|A_k|`` entries (or their factors) within RATE_BOUND.
+
+        Widened to contain ``theta0`` so that a feasible initial guess stays feasible.
+        """
+        lbx, ubx = np.full(self.layout.size, -np.inf), np.full(self.layout.size, np.inf)
+        d = self.layout.n_dims
+        bound = RATE_BOUND if self.encoding == "minors" else np.sqrt(RATE_BOUND)
+        for k in range(self.layout.n_components):
+            sl = self.layout.component_slices(k)["a"]
+            # cholesky encoding: the d(d+1)/2 factor entries enter A squared
+            n_sq = d * d if self.encoding == "minors" else d * (d + 1) // 2
+            idx = np.arange(sl.start, sl.start + n_sq)
+            b = max(bound, 1.5 * float(np.abs(theta0[idx]).max()))
+            lbx[idx], ubx[idx] = -b, b
+            rest = np.arange(sl.start + n_sq, sl.stop)
+            if rest.size:
+                b = max(RATE_BOUND, 1.5 * float(np.abs(theta0[rest]).max()))
+                lbx[rest], ubx[rest] = -b, b
+        return lbx, ubx
 
     def solver(self, solver: str = "ipopt", options: dict | None = None) -> BuiltSolver:
         """A built solver, cached by ``(solver, options)``.
@@ -263,6 +300,7 @@ def build_problem(n_components: int, n_dims: int, n_samples: int, objective: str
     xs = p[2 * d * T: 2 * d * T + d]
     if objective == "likelihood":
         f, g_mx, hess_lag = _likelihood_graph(layout, T, theta, p, X, Xd, xs, cov_floor, delta)
+        gauss_newton = None
     else:
         theta_sx, margin_sx = ca.SX.sym("theta", layout.size), ca.SX.sym("margin")
         P, g = component_terms(theta_sx, layout, cov_floor, margin_sx, delta)
@@ -271,13 +309,16 @@ def build_problem(n_components: int, n_dims: int, n_samples: int, objective: str
         mapped = sample_function(layout, objective).map("samples", "serial", T, [2, 3], [0])
         P_mx, g_mx = comp(theta, p[-1])
         f = mapped(X, Xd, xs, P_mx) / T
-        hess_lag = (None, None)
+        args = (layout, T, theta, p, X, Xd, xs, theta_sx, margin_sx, P, g)
+        hess_lag = _structured_hessian(*args)
+        gauss_newton = _gauss_newton_hessian(*args) if objective == "mse" else None
     ng = g_mx.shape[0]
     lbg = np.full(ng, float(delta))
     ubg = np.full(ng, np.inf)
     eval_fg = ca.Function("eval_fg", [theta, p], [f, g_mx], ["theta", "p"], ["f", "g"])
     return SEDSProblem(layout, T, float(margin), float(delta), float(cov_floor),
-                       {"x": theta, "p": p, "f": f, "g": g_mx}, lbg, ubg, eval_fg, *hess_lag)
+                       {"x": theta, "p": p, "f": f, "g": g_mx}, lbg, ubg, eval_fg, *hess_lag,
+                       gauss_newton)
 
 
 def _likelihood_graph(layout: Layout, T: int, theta, p, X, Xd, xs, floor: float, delta: float):
@@ -322,6 +363,57 @@ def _likelihood_graph(layout: Layout, T: int, theta, p, X, Xd, xs, floor: float,
     return f, g_mx, (hess_lag, hess_full)
 
 
+def _lagrangian_functions(theta, p, lam_f, lam_g, hess) -> tuple:
+    names = ["x", "p", "lam_f", "lam_g"]
+    return (ca.Function("nlp_hess_l", [theta, p, lam_f, lam_g], [ca.triu(hess)], names,
+                        ["triu_hess_gamma_x_x"]),
+            ca.Function("nlp_hess_l", [theta, p, lam_f, lam_g], [hess], names,
+                        ["hess_gamma_x_x"]))
+
+
+def _gauss_newton_hessian(layout: Layout, T: int, theta, p, X, Xd, xs, theta_sx, margin_sx, P, g):
+    """Gauss-Newton Hessian of the MSE Lagrangian: ``Jc^T (sum_t J_t^T J_t) Jc / T`` plus the
+    exact Hessian of the minors, ``Jc = dP/dtheta`` and ``J_t`` the residual Jacobian in ``P``.
+
+    Positive semidefinite in the objective part, ~15 ms per evaluation at T = 700, K = 6.
+    """
+    jac_r = residual_jacobian_function(layout).map("residual_jac", "serial", T, [2, 3], [])
+    lam_sx = ca.SX.sym("lam_g", g.shape[0])
+    jac_fun = ca.Function("components_jac", [theta_sx, margin_sx], [ca.jacobian(P, theta_sx)])
+    h2_fun = ca.Function("minors_hess", [theta_sx, margin_sx, lam_sx],
+                         [ca.hessian(ca.dot(lam_sx, g), theta_sx)[0]])
+    P_mx = ca.Function("components_P", [theta_sx, margin_sx], [P])(theta, p[-1])
+    lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", g.shape[0])
+    jac = jac_fun(theta, p[-1])
+    # [J_1 | ... | J_T] (d x n_P T) rearranged to B (n_P x T d), B B^T = sum_t J_t^T J_t:
+    # one dense product instead of T small ones
+    B = ca.reshape(jac_r(X, Xd, xs, P_mx).T, P.shape[0], T * layout.n_dims)
+    hess = lam_f * (jac.T @ (B @ B.T) @ jac) / T + h2_fun(theta, p[-1], lam_g)
+    return _lagrangian_functions(theta, p, lam_f, lam_g, hess)
+
+
+def _structured_hessian(layout: Layout, T: int, theta, p, X, Xd, xs, theta_sx, margin_sx, P, g):
+    """Exact Hessian of the Lagrangian through the packed terms ``P(theta)``.
+
+    ``H = Jc^T (sum_t d2l_t/dP2) Jc / T + d2/dtheta2 [a . P(theta) + lam_g . g(theta)]`` with
+    ``Jc = dP/dtheta`` and ``a = lam_f sum_t dl_t/dP / T``.  CasADi's automatic Hessian of the
+    mapped objective costs ~0.5 s per evaluation at T = 700 (MSE on LASA: 140 s a solve);
+    this one needs one mapped per-sample SX Hessian of size ``n_P``.
+    """
+    derivs = sample_derivatives_function(layout, layout.objective).map(
+        "sample_derivatives", "serial", T, [2, 3], [0, 1])
+    lam_sx, a_sx = ca.SX.sym("lam_g", g.shape[0]), ca.SX.sym("a", P.shape[0])
+    jac_fun = ca.Function("components_jac", [theta_sx, margin_sx], [ca.jacobian(P, theta_sx)])
+    h2_fun = ca.Function("components_hess", [theta_sx, margin_sx, a_sx, lam_sx],
+                         [ca.hessian(ca.dot(a_sx, P) + ca.dot(lam_sx, g), theta_sx)[0]])
+    P_mx = ca.Function("components_P", [theta_sx, margin_sx], [P])(theta, p[-1])
+    lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", g.shape[0])
+    grad_P, hess_P = derivs(X, Xd, xs, P_mx)
+    jac = jac_fun(theta, p[-1])
+    hess = lam_f * (jac.T @ hess_P @ jac) / T + h2_fun(theta, p[-1], lam_f * grad_P / T, lam_g)
+    return _lagrangian_functions(theta, p, lam_f, lam_g, hess)
+
+
 def _merge(defaults: dict, options: dict) -> dict:
     out = dict(defaults)
     for k, v in options.items():
@@ -340,9 +432,15 @@ def _build_solver(problem: SEDSProblem, kind: str, options: dict) -> BuiltSolver
     ng = problem.lbg.shape[0]
     recorder = IterationRecorder(problem.layout.size, ng, problem.nlp["p"].shape[0], problem.lbg)
     structured = bool(options.pop("structured_hessian", True))
+    hessian = options.pop("hessian", "exact")
+    if hessian not in HESSIANS or (hessian == "gauss-newton" and problem.gauss_newton is None):
+        raise InputError(f"Expected option hessian in {HESSIANS} ('gauss-newton' for mse only), "
+                         f"got {hessian!r} for objective {problem.objective!r}")
     common = {"expand": expand, "print_time": False, "iteration_callback": recorder}
-    if structured and problem.hess_lag is not None and kind != "ipopt-lbfgs":
-        common["hess_lag"] = problem.hess_lag if kind == "ipopt" else problem.hess_full
+    pair = problem.gauss_newton if hessian == "gauss-newton" else (problem.hess_lag,
+                                                                    problem.hess_full)
+    if structured and pair[0] is not None and kind != "ipopt-lbfgs":
+        common["hess_lag"] = pair[0] if kind == "ipopt" else pair[1]
     log_file = None
     if kind.startswith("ipopt"):
         ip = _merge(IPOPT_DEFAULTS, options)

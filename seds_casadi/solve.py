@@ -301,13 +301,15 @@ def solve(X, Xd, attractor, initial: GMM, *, objective: str = "likelihood",
     sqp_log = None
     t0 = time.perf_counter()
     error_text = ""
+    lbx, ubx = problem.bounds(theta0)
+    args = dict(x0=theta0, p=p, lbx=lbx, ubx=ubx, lbg=problem.lbg, ubg=problem.ubg)
     try:
         if built.log_file is None:
             sqp_log = _Capture()
             with contextlib.redirect_stdout(sqp_log):
-                res = built.function(x0=theta0, p=p, lbg=problem.lbg, ubg=problem.ubg)
+                res = built.function(**args)
         else:
-            res = built.function(x0=theta0, p=p, lbg=problem.lbg, ubg=problem.ubg)
+            res = built.function(**args)
         x_final = np.asarray(res["x"]).ravel()
     except RuntimeError as exc:  # evaluation errors, QP failures raised by the plugin
         res, x_final, error_text = None, None, str(exc)
