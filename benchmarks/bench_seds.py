@@ -5,7 +5,11 @@ Per shape and objective: K = 6 (one solve, and the best of ``--starts`` EM seeds
 count, wall time including the symbolic build, and the verification verdict of every model.
 Unconstrained GMR at the same K is in the same table.
 
-Usage: python benchmarks/bench_seds.py [--shapes Angle Sine] [--starts 3] [--no-sweep] [--no-write]
+Usage: python benchmarks/bench_seds.py [--objectives likelihood mse] [--shapes Angle Sine]
+       [--starts 3] [--no-sweep] [--no-write]
+
+MSE is run at K = 6 and at the EM-BIC K, one start each (its exact-Hessian solve is ~10x
+slower than the likelihood's); the restarts apply to the likelihood.
 """
 
 from __future__ import annotations
@@ -23,7 +27,7 @@ from seds_casadi.selection import fit_seds
 from seds_casadi.solve import DEFAULT_MARGIN
 from seds_casadi.verify import verify
 
-RAW = ROOT / "benchmarks" / "results" / "bench_seds.json"
+RESULTS = ROOT / "benchmarks" / "results"
 
 
 def one(demos, objective, **kwargs):
@@ -45,14 +49,14 @@ def gmr(demos, K):
             "certified": bool(verify(m, demos, rollouts=False).certified)}
 
 
-def run(shapes, starts, sweep):
+def run(shapes, objectives, starts, sweep):
     rows = []
     for i, name in enumerate(shapes):
         demos = protocol_p1(load_lasa(name))
         row = {"name": name, "n": demos.n_samples}
-        for obj in ("likelihood", "mse"):
+        for obj in objectives:
             row[f"{obj}_k6"] = one(demos, obj, n_components=6)
-            if starts > 1:
+            if starts > 1 and obj == "likelihood":
                 row[f"{obj}_k6_starts"] = one(demos, obj, n_components=6, n_starts=starts)
             if sweep:
                 row[f"{obj}_bic"] = one(demos, obj, k_range=(1, 10))
@@ -68,21 +72,20 @@ def verdict(c):
     return "certified" if c else "NOT certified"
 
 
-def render(rows, starts) -> str:
-    out = ["## SEDS on LASA, protocol P1", "", header(), "",
+def render(rows, objectives, starts) -> str:
+    out = [f"## SEDS ({', '.join(objectives)}) on LASA, protocol P1", "", header(), "",
            "e = eq. 23 averaged over the training points; wall = training wall time per shape in "
            "seconds including the symbolic build (and, for the sweep, all ten K); iters = solver "
            "iterations of the chosen solve; n_p = free parameters (DESIGN.md section 1); verdict = "
            "the verification module's Theorem 1 certificate. GMR = unconstrained EM at the same K.",
            ""]
-    configs = [("k6", "K = 6, one solve")]
-    if any("likelihood_k6_starts" in r for r in rows):
-        configs.append(("k6_starts", f"K = 6, best of {starts} EM seeds"))
-    if any("likelihood_bic" in r for r in rows):
-        configs.append(("bic", "K by BIC over 1..10"))
+    configs = [("k6", "K = 6, one solve"), ("k6_starts", f"K = 6, best of {starts} EM seeds"),
+               ("bic", "K by BIC over 1..10")]
     for key, label in configs:
-        for obj in ("likelihood", "mse"):
+        for obj in objectives:
             col = f"{obj}_{key}"
+            if col not in rows[0]:
+                continue
             gkey = "gmr_k6" if key != "bic" else f"gmr_{obj}_bic"
             body = [[r["name"], r[col]["K"], r[col]["n_p"], r[col]["e"], r[gkey]["e"],
                      r[col]["iters"], r[col]["status"], f"{r[col]['build_s']:.2f}",
@@ -115,17 +118,19 @@ def render(rows, starts) -> str:
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--shapes", nargs="*", default=None)
-    parser.add_argument("--starts", type=int, default=3)
+    parser.add_argument("--starts", type=int, default=3, help="EM seeds (likelihood only)")
+    parser.add_argument("--objectives", nargs="*", default=["likelihood", "mse"])
     parser.add_argument("--no-sweep", action="store_true")
     parser.add_argument("--no-write", action="store_true")
     args = parser.parse_args()
-    rows = run(args.shapes or lasa_names(), args.starts, not args.no_sweep)
-    text = render(rows, args.starts)
+    rows = run(args.shapes or lasa_names(), args.objectives, args.starts, not args.no_sweep)
+    text = render(rows, args.objectives, args.starts)
     print(text)
     if not args.no_write and not args.shapes:
-        RAW.parent.mkdir(exist_ok=True)
-        RAW.write_text(json.dumps(rows, indent=1, default=float))
-        write_section("bench_seds", text)
+        tag = "_".join(args.objectives)
+        RESULTS.mkdir(exist_ok=True)
+        (RESULTS / f"bench_seds_{tag}.json").write_text(json.dumps(rows, indent=1, default=float))
+        write_section(f"bench_seds_{tag}", text)
 
 
 if __name__ == "__main__":

@@ -179,8 +179,13 @@ class Scaling:
         means[:, :d] += self.center
         cov = model.covariances * np.outer(s, s)[None]
         cov = 0.5 * (cov + np.transpose(cov, (0, 2, 1)))
-        return GMM(model.priors, means, cov, model.attractor * self.pos + self.center,
+        user = GMM(model.priors, means, cov, model.attractor * self.pos + self.center,
                    dict(model.meta))
+        # Re-impose (a) with A_k as the stored covariances define it: rescaling and the
+        # recomputation A = Sigma_xd,x Sigma_x^-1 round off by ~cond(Sigma_x) eps otherwise.
+        A, _ = user.linear_systems()
+        means[:, d:] = np.einsum("kij,kj->ki", A, means[:, :d] - user.attractor)
+        return GMM(user.priors, means, user.covariances, user.attractor, user.meta)
 
 
 # ------------------------------------------------------------- numpy (un)packing

@@ -43,14 +43,25 @@ round-off decides (LASA rates are ~0.1-10 1/s); a larger margin trades accuracy 
 """
 DEFAULT_DELTA = 1e-8
 """Floor of the Sylvester minors of ``-(A + A^T) - margin I``, scaled units (rate^j)."""
-DEFAULT_COV_FLOOR = 1e-6
-"""Covariance floor added to ``L L^T`` (scaled units, i.e. relative to the data variance)."""
+DEFAULT_COV_FLOOR = 1e-4
+"""Covariance floor added to ``L L^T`` (scaled units, i.e. relative to the data variance).
+
+A standard deviation of 1% of the RMS distance or speed.  With 1e-6 the joint covariances
+of LASA fits reached condition numbers of 1e13 (Angle, CShape, Sine at K = 4..10), which
+makes a model file nearly useless as a density; the likelihood is unbounded without a floor.
+"""
 RATE_BOUND = 1e3
 """Bound on the entries of ``A_k`` (scaled units, where the data's typical rate is ~1).
 
 Without it the likelihood is unbounded: a component on a few nearly deterministic samples
 drives ``|A_k|`` (hence ``Sigma_xd = A Sigma_x A^T + Sigma_r``) to ~1e6 and the joint
 covariance loses numerical definiteness (measured on LASA Angle, K = 6).
+"""
+LOGIT_BOUND = float(np.log(1e6))
+"""Bound on the prior logits (the last is 0): priors stay within a ratio of 1e6 of each other.
+
+A redundant component otherwise drifts to a prior of ~1e-17, with a logit that never
+converges (500 iterations on two-component fits of linear data).
 """
 SOLVERS = ("ipopt", "ipopt-lbfgs", "sqp")
 HESSIANS = ("exact", "gauss-newton")
@@ -217,11 +228,16 @@ class SEDSProblem:
                                [self.margin * scaling.rate]])
 
     def bounds(self, theta0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Box bounds on ``theta``: ``|A_k|`` entries (or their factors) within RATE_BOUND.
+        """Box bounds on ``theta``: prior logits within LOGIT_BOUND, ``A_k`` entries (or their
+        factors) within RATE_BOUND.
 
         Widened to contain ``theta0`` so that a feasible initial guess stays feasible.
         """
         lbx, ubx = np.full(self.layout.size, -np.inf), np.full(self.layout.size, np.inf)
+        n_logits = self.layout.n_components - 1
+        if n_logits:
+            b = max(LOGIT_BOUND, 1.5 * float(np.abs(theta0[:n_logits]).max()))
+            lbx[:n_logits], ubx[:n_logits] = -b, b
         d = self.layout.n_dims
         bound = RATE_BOUND if self.encoding == "minors" else np.sqrt(RATE_BOUND)
         for k in range(self.layout.n_components):

@@ -36,7 +36,8 @@ from .simulate import (
 # All relative tolerances are scaled so that they do not depend on the user's units.
 OFFSET_TOL_REL = 1e-9  # (a) |b_k + A_k xi*| <= tol * |A_k|_2 * L, L = data extent radius
 NEGDEF_TOL_REL = 1e-9  # (b) with margin 0: lambda_max(A_k + A_k^T) <= -tol * |A_k + A_k^T|_2
-COV_PD_TOL_REL = 1e-12  # (c) lambda_min(Sigma_k) > tol * lambda_max(Sigma_k)
+COV_PD_TOL_REL = 1e-12  # (c) per block: lambda_min > tol * lambda_max of Sigma_x and of its Schur
+# complement (Sigma PD <=> both are); the joint lambda_min/lambda_max mixes in cond(A_k)^2
 SIMPLEX_TOL = 1e-9  # (d, e) priors in (0, 1], |sum - 1| <= tol
 VDOT_COS_TOL = 1e-9  # a sample counts as positive if Vdot > tol * |xi - xi*| |f(xi)|
 ROLLOUT_TOL_REL = 1e-2  # rollout converged within tol * L of the attractor
@@ -183,11 +184,28 @@ def _linear_part_table(A: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarra
     return np.asarray(poles), np.asarray(wn), np.asarray(zeta)
 
 
+def _definiteness(S: np.ndarray, d: int) -> tuple[float, float]:
+    """Condition (c) as ``(value, threshold)``: the smaller ``lambda_min / lambda_max`` of
+    ``Sigma_x`` and of the Schur complement ``Sigma_xd - Sigma_xd,x Sigma_x^-1 Sigma_x,xd``.
+
+    ``Sigma`` is positive definite iff both blocks are; checking them separately keeps the
+    test about definiteness, not about the conditioning that a large ``A_k`` brings.
+    """
+    sx = S[:d, :d]
+    ex = np.linalg.eigvalsh(sx)
+    if ex[0] <= 0:
+        return float(ex[0] / ex[-1]), COV_PD_TOL_REL
+    schur = S[d:, d:] - S[d:, :d] @ np.linalg.solve(sx, S[:d, d:])
+    es = np.linalg.eigvalsh(0.5 * (schur + schur.T))
+    return float(min(ex[0] / ex[-1], es[0] / max(es[-1], np.finfo(float).tiny))), COV_PD_TOL_REL
+
+
 def certificate(gmm: GMM, attractor: np.ndarray, margin: float, length: float):
     """Theorem 1 conditions per component; returns (checks, component table)."""
     lin = GMRField(gmm)
     A, b = lin.A, lin.b
     checks, table = [], []
+    d = gmm.n_dims
     psum = float(np.sum(gmm.priors))
     simplex_ok = bool(np.all(gmm.priors > 0) and np.all(gmm.priors <= 1)
                       and abs(psum - 1.0) <= SIMPLEX_TOL)
@@ -204,7 +222,7 @@ def certificate(gmm: GMM, attractor: np.ndarray, margin: float, length: float):
         a_thr = OFFSET_TOL_REL * max(float(np.linalg.norm(Ak, 2)), 1e-300) * length
         b_thr = -max(margin, NEGDEF_TOL_REL * s_norm) if s_norm > 0 else -margin
         cov_eig = np.linalg.eigvalsh(gmm.covariances[k])
-        c_thr = COV_PD_TOL_REL * float(cov_eig[-1])
+        c_value, c_thr = _definiteness(gmm.covariances[k], d)
         poles, wn, zeta = _linear_part_table(Ak)
         hurwitz = bool(np.all(poles.real < 0))
         checks += [
@@ -213,13 +231,15 @@ def certificate(gmm: GMM, attractor: np.ndarray, margin: float, length: float):
             Check(f"theorem1_b[{k}]", lam, b_thr, (lam <= b_thr) if s_norm > 0 else False,
                   f"lambda_max(A_k + A_k^T) <= -max(margin={margin:g}, rel. tol.) (condition b)",
                   "certificate"),
-            Check(f"theorem1_c[{k}]", float(cov_eig[0]), c_thr, float(cov_eig[0]) > c_thr,
-                  "lambda_min(Sigma_k) > 0 (condition c)", "certificate"),
+            Check(f"theorem1_c[{k}]", c_value, c_thr, c_value > c_thr,
+                  "min over Sigma_x and its Schur complement of lambda_min / lambda_max "
+                  "(condition c)", "certificate"),
         ]
         table.append({
             "k": k, "prior": float(gmm.priors[k]), "offset_residual": res, "offset_threshold": a_thr,
             "sym_eig_max": lam, "sym_eig_threshold": b_thr, "margin_achieved": -lam,
-            "cov_eig_min": float(cov_eig[0]), "eig_A": [[float(p.real), float(p.imag)] for p in poles],
+            "cov_eig_min": float(cov_eig[0]), "cov_condition": float(cov_eig[-1] / cov_eig[0])
+            if cov_eig[0] > 0 else None, "eig_A": [[float(p.real), float(p.imag)] for p in poles],
             "natural_frequency": wn.tolist(), "damping": zeta.tolist(), "hurwitz": hurwitz,
         })
     return checks, table

@@ -235,3 +235,22 @@ def test_input_errors():
         verify(lambda X: X[:, :1], demos, attractor=np.zeros(2))
     with pytest.raises(InputError, match="Expected a GMM or a callable"):
         verify(42)
+
+
+def _one_component(A, sx, sr):
+    d = A.shape[0]
+    cov = np.block([[sx, sx @ A.T], [A @ sx, A @ sx @ A.T + sr]])
+    return GMM([1.0], [np.zeros(2 * d)], [cov], np.zeros(d))
+
+
+def test_condition_c_is_about_definiteness_not_conditioning():
+    # |A| = 1e4 makes the joint covariance's condition number ~1e16, yet both blocks
+    # (Sigma_x = I and the Schur complement Sigma_r = I) are perfectly definite.
+    stiff = _one_component(np.diag([-1e4, -2.0]), np.eye(2), np.eye(2))
+    assert np.linalg.cond(stiff.covariances[0]) > 1e15
+    assert verify(stiff, rollouts=False).certified
+    # a Schur complement at 1e-14 of its own scale is numerically singular: refused
+    flat = _one_component(np.diag([-1.0, -2.0]), np.eye(2), np.diag([1.0, 1e-14]))
+    report = verify(flat, rollouts=False)
+    assert not report.certified
+    assert [c.name for c in report.failed_checks if c.kind == "certificate"] == ["theorem1_c[0]"]
