@@ -7,12 +7,15 @@ import os
 from pathlib import Path
 
 
-def write_text_atomic(path, text: str) -> Path:
-    """Write ``text`` to ``path`` via a temporary file and a rename."""
+def write_text_atomic(path, text: str | bytes) -> Path:
+    """Write ``text`` (str or bytes) to ``path`` via a temporary file and a rename."""
     path = Path(path)
     tmp = path.with_name(f".{path.name}.{os.getpid()}.part")
     try:
-        tmp.write_text(text)
+        if isinstance(text, bytes):
+            tmp.write_bytes(text)
+        else:
+            tmp.write_text(text)
         tmp.replace(path)
     finally:
         tmp.unlink(missing_ok=True)
@@ -22,6 +25,34 @@ def write_text_atomic(path, text: str) -> Path:
 def write_json_atomic(path, data) -> Path:
     """Write ``data`` as indented JSON; NaN and inf are refused (not valid JSON)."""
     return write_text_atomic(path, json.dumps(data, indent=1, allow_nan=False) + "\n")
+
+
+def jsonable(obj):
+    """Recursively convert numpy values, tuples and complex numbers to JSON types.
+
+    Non-finite floats become ``None`` (JSON has no NaN); complex numbers ``[re, im]``.
+    """
+    import math
+
+    import numpy as np
+
+    if isinstance(obj, dict):
+        return {str(k): jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return jsonable(obj.tolist())
+    if isinstance(obj, (bool, np.bool_)):
+        return bool(obj)
+    if isinstance(obj, (int, np.integer)):
+        return int(obj)
+    if isinstance(obj, (float, np.floating)):
+        return float(obj) if math.isfinite(obj) else None
+    if isinstance(obj, complex):
+        return [jsonable(obj.real), jsonable(obj.imag)]
+    if isinstance(obj, Path):
+        return str(obj)
+    return obj
 
 
 def progress(message: str) -> None:

@@ -27,3 +27,10 @@ class SolverError(SEDSError, RuntimeError):
 
 class NotCertifiedError(SEDSError, RuntimeError):
     """The verification module did not certify a model that had to be certified."""
+
+
+class SolverWarning(UserWarning):
+    """A solve stopped early or failed; the best feasible iterate was returned instead.
+
+    Not a ``RuntimeWarning``: the test suite turns those into errors.
+    """

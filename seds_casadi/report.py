@@ -12,24 +12,14 @@ import datetime as _dt
 import html
 import io
 import json
-import os
-import platform
 from pathlib import Path
 
 import numpy as np
 
-from . import __version__
+from ._io import write_text_atomic
+from ._versions import library_versions
 from .exceptions import InputError
 from .verify import TOLERANCES, VerificationReport
-
-
-def _atomic_write(path: Path, data: bytes) -> None:
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.part")
-    with open(tmp, "wb") as fh:
-        fh.write(data)
-        fh.flush()
-        os.fsync(fh.fileno())
-    os.replace(tmp, path)
 
 
 def _png(fig) -> str:
@@ -50,21 +40,6 @@ def _fmt(v) -> str:
 
 def _eig_text(eig) -> str:
     return ", ".join(f"{re:.3g}{im:+.3g}i" if abs(im) > 0 else f"{re:.3g}" for re, im in eig)
-
-
-def _versions() -> dict:
-    import matplotlib
-    import scipy
-
-    out = {"seds_casadi": __version__, "numpy": np.__version__, "scipy": scipy.__version__,
-           "matplotlib": matplotlib.__version__, "python": platform.python_version()}
-    try:
-        import control
-
-        out["control"] = control.__version__
-    except ImportError:  # pragma: no cover - control is a dependency
-        pass
-    return out
 
 
 def _tables(v: VerificationReport) -> tuple[list, list, list]:
@@ -117,7 +92,7 @@ def render_markdown(v: VerificationReport, title: str) -> str:
               "## Settings and tolerances", "",
               f"Settings: {json.dumps(v.to_dict()['settings'])}", "",
               f"Tolerances: {_tolerance_text()}", "",
-              f"Versions: {json.dumps(_versions())}", ""]
+              f"Versions: {json.dumps(library_versions())}", ""]
     return "\n".join(parts)
 
 
@@ -146,7 +121,7 @@ def render_html(v: VerificationReport, title: str, figures: dict) -> str:
         parts += ["<h2>Components (Theorem 1, eq. 13)</h2>", _html_table(COMP_HEAD, comps)]
     parts += ["<h2>Spurious equilibria</h2>", _html_table(EQ_HEAD, eqs) if eqs else "<p>None found.</p>",
               "<h2>Tolerances</h2>", f"<p>{html.escape(_tolerance_text())}</p>",
-              f"<p>Versions: {html.escape(json.dumps(_versions()))}</p></body></html>"]
+              f"<p>Versions: {html.escape(json.dumps(library_versions()))}</p></body></html>"]
     return "\n".join(parts)
 
 
@@ -179,10 +154,10 @@ def write_report(out_dir, model_or_field, verification: VerificationReport, demo
     data = verification.to_dict()
     data["title"] = title
     data["created"] = _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
-    data["versions"] = _versions()
+    data["versions"] = library_versions()
     paths = {"json": out / "verify.json", "markdown": out / "report.md", "html": out / "report.html"}
-    _atomic_write(paths["json"], (json.dumps(data, indent=1, allow_nan=False) + "\n").encode())
-    _atomic_write(paths["markdown"], render_markdown(verification, title).encode())
+    write_text_atomic(paths["json"], (json.dumps(data, indent=1, allow_nan=False) + "\n").encode())
+    write_text_atomic(paths["markdown"], render_markdown(verification, title).encode())
     figures = {}
     d = int(np.asarray(verification.attractor).shape[0])
     if d >= 2:
@@ -194,5 +169,5 @@ def write_report(out_dir, model_or_field, verification: VerificationReport, demo
         if verification.components:
             figures["Per-component eigenvalues of A_k and lambda_max(A_k + A_k^T)"] = \
                 _png(figure_eigenvalues(verification))
-    _atomic_write(paths["html"], render_html(verification, title, figures).encode())
+    write_text_atomic(paths["html"], render_html(verification, title, figures).encode())
     return paths

@@ -12,7 +12,6 @@ from __future__ import annotations
 import contextlib
 import json
 import os
-import platform
 import re
 import sys
 import time
@@ -20,11 +19,12 @@ import warnings
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-import casadi as ca
 import numpy as np
 
 from ._checks import as_array
-from .exceptions import InputError, SolverError
+from ._io import jsonable, write_text_atomic
+from ._versions import library_versions
+from .exceptions import InputError, SolverError, SolverWarning
 from .model import GMM, parameter_count
 from .objectives import numpy_objective
 from .parametrize import (
@@ -71,10 +71,6 @@ STATUS_TABLE = {
 _UNIFIED = {"SOLVER_RET_SUCCESS": "optimal", "SOLVER_RET_LIMITED": "user_limit",
             "SOLVER_RET_INFEASIBLE": "infeasible"}
 CERT_TOL = 1e-9  # relative residual of condition (a): round-off of mu_xd = A (mu_x - xi*)
-
-
-class SolverWarning(UserWarning):
-    """The solver did not reach ``optimal``; the best feasible iterate was returned."""
 
 
 def map_status(raw: str, unified: str | None = None) -> str:
@@ -132,9 +128,8 @@ class SolveResult:
         out = asdict(self)
         out.pop("model")
         out.pop("log_text")
-        out["versions"] = {"casadi": ca.__version__, "numpy": np.__version__,
-                           "python": platform.python_version()}
-        return _jsonable(out)
+        out["versions"] = library_versions()
+        return jsonable(out)
 
     def write(self, out_dir) -> Path:
         """Write ``solve.json`` (and the solver log, if not yet there) atomically."""
@@ -143,30 +138,10 @@ class SolveResult:
         if self.log_text and self.log_path:
             log = Path(self.log_path)
             if not log.exists():
-                _atomic_write(log, self.log_text)
+                write_text_atomic(log, self.log_text)
         path = out / "solve.json"
-        _atomic_write(path, json.dumps(self.to_dict(), indent=1, allow_nan=False) + "\n")
+        write_text_atomic(path, json.dumps(self.to_dict(), indent=1, allow_nan=False) + "\n")
         return path
-
-
-def _jsonable(obj):
-    if isinstance(obj, dict):
-        return {str(k): _jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_jsonable(v) for v in obj]
-    if isinstance(obj, (np.floating, float)):
-        return float(obj) if np.isfinite(obj) else None
-    if isinstance(obj, np.integer):
-        return int(obj)
-    if isinstance(obj, np.ndarray):
-        return _jsonable(obj.tolist())
-    return obj
-
-
-def _atomic_write(path: Path, text: str) -> None:
-    tmp = path.with_name(path.name + ".part")
-    tmp.write_text(text)
-    tmp.replace(path)
 
 
 _TIMING_RE = re.compile(r"^\s*(\w+)\.+:\s+[\d.]+ \(sys:\s+[\d.]+ wall:\s+([\d.]+)\)")
@@ -391,7 +366,7 @@ def solve(X, Xd, attractor, initial: GMM, *, objective: str = "likelihood",
     )
     if out_dir is not None:
         Path(out_dir).mkdir(parents=True, exist_ok=True)
-        _atomic_write(Path(log_path), log_text)
+        write_text_atomic(Path(log_path), log_text)
         result.write(out_dir)
     if status != "optimal":
         message = (f"SEDS solve ended with status {status!r} ({raw}); returned the best "

@@ -19,7 +19,21 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from ._checks import as_array, check_positive_int
+from ._io import jsonable
 from .data import Demos
+from .evidence import (
+    SPURIOUS_MIN_DIST_REL,
+    box_around,
+    box_samples,
+    eig_summary,
+    find_equilibria,
+    jacobian_function,
+    sobol_unit,
+    sphere_samples,
+    vdot_stats,
+    worth_extending,
+)
+from .evidence import TOLERANCES as EVIDENCE_TOLERANCES
 from .exceptions import InputError
 from .model import GMM
 from .simulate import (
@@ -28,7 +42,6 @@ from .simulate import (
     as_field,
     auto_settings,
     extend,
-    numerical_jacobian,
     rollout,
 )
 
@@ -39,21 +52,15 @@ NEGDEF_TOL_REL = 1e-9  # (b) with margin 0: lambda_max(A_k + A_k^T) <= -tol * |A
 COV_PD_TOL_REL = 1e-12  # (c) per block: lambda_min > tol * lambda_max of Sigma_x and of its Schur
 # complement (Sigma PD <=> both are); the joint lambda_min/lambda_max mixes in cond(A_k)^2
 SIMPLEX_TOL = 1e-9  # (d, e) priors in (0, 1], |sum - 1| <= tol
-VDOT_COS_TOL = 1e-9  # a sample counts as positive if Vdot > tol * |xi - xi*| |f(xi)|
 ROLLOUT_TOL_REL = 1e-2  # rollout converged within tol * L of the attractor
 ROLLOUT_TIME_FACTOR = 10.0  # max rollout time = factor * longest demo duration
 ROLLOUT_MAX_STEPS = 4_000  # Euler step budget per verification
 ROLLOUT_EXTEND_FACTOR = 10.0  # stalled rollouts continue (implicit BDF) this * max time
-EXTEND_MIN_SPEED_REL = 1e-3  # ... unless |f(end)| < this * median speed (at an equilibrium)
-EQUILIBRIUM_TOL_REL = 1e-6  # |f(x)| <= tol * median speed counts as an equilibrium
-SPURIOUS_MIN_DIST_REL = 1e-2  # equilibria closer than this * L to xi* are the attractor
-DEDUP_REL = 1e-4  # equilibria closer than this * L are the same one
 ATTRACTOR_EQ_TOL_REL = 1e-6  # |f(xi*)| <= tol * median speed
-N_ROOT_SEEDS = 32
 
-TOLERANCES = {name: value for name, value in dict(globals()).items()
-              if name.endswith(("_TOL", "_REL", "_FACTOR", "_STEPS", "_SEEDS"))
-              and isinstance(value, (int, float))}
+TOLERANCES = {**{name: value for name, value in dict(globals()).items()
+                 if name.endswith(("_TOL", "_REL", "_FACTOR", "_STEPS"))
+                 and isinstance(value, (int, float))}, **EVIDENCE_TOLERANCES}
 
 VERDICT_CERTIFIED = "certified globally asymptotically stable (Theorem 1)"
 
@@ -151,26 +158,7 @@ class VerificationReport:
             "tolerances": TOLERANCES,
             "timings": self.timings,
         }
-        return _clean(out)
-
-
-def _clean(obj):
-    """Recursively convert to JSON types; non-finite floats become None."""
-    if isinstance(obj, dict):
-        return {str(k): _clean(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_clean(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return _clean(obj.tolist())
-    if isinstance(obj, (bool, np.bool_)):
-        return bool(obj)
-    if isinstance(obj, (int, np.integer)):
-        return int(obj)
-    if isinstance(obj, (float, np.floating)):
-        return float(obj) if math.isfinite(obj) else None
-    if isinstance(obj, complex):
-        return [_clean(obj.real), _clean(obj.imag)]
-    return obj
+        return jsonable(out)
 
 
 # ---------------------------------------------------------------- certificate
@@ -243,130 +231,6 @@ def certificate(gmm: GMM, attractor: np.ndarray, margin: float, length: float):
             "natural_frequency": wn.tolist(), "damping": zeta.tolist(), "hurwitz": hurwitz,
         })
     return checks, table
-
-
-# ------------------------------------------------------------------- samples
-def _box(lo: np.ndarray, hi: np.ndarray, scale: float) -> tuple[np.ndarray, np.ndarray]:
-    c, h = 0.5 * (lo + hi), 0.5 * (hi - lo) * scale
-    return c - h, c + h
-
-
-def _sobol(n: int, d: int, seed: int) -> np.ndarray:
-    from scipy.stats import qmc
-
-    m = max(int(math.ceil(math.log2(max(n, 2)))), 1)
-    return qmc.Sobol(d, scramble=True, seed=seed).random_base2(m)[:n]
-
-
-def box_samples(lo, hi, n: int, seed: int = 0) -> np.ndarray:
-    """Dense grid (d = 2) or scrambled Sobol points (d != 2) in the box; shape (~n, d)."""
-    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
-    d = lo.shape[0]
-    if d == 2:
-        m = max(int(math.ceil(math.sqrt(n))), 2)
-        g0, g1 = np.meshgrid(np.linspace(lo[0], hi[0], m), np.linspace(lo[1], hi[1], m))
-        return np.column_stack([g0.ravel(), g1.ravel()])
-    return lo + (hi - lo) * _sobol(n, d, seed)
-
-
-def sphere_samples(center, radius: float, n: int, seed: int = 0) -> np.ndarray:
-    """``n`` points on the sphere ``|x - center| = radius``, shape (n, d)."""
-    from scipy.stats import norm
-
-    center = np.asarray(center, float)
-    d = center.shape[0]
-    if d == 1:
-        return center + radius * np.array([[-1.0], [1.0]])
-    if d == 2:
-        t = 2 * np.pi * (np.arange(n) + 0.5) / n
-        U = np.column_stack([np.cos(t), np.sin(t)])
-    else:
-        U = norm.ppf(np.clip(_sobol(n, d, seed + 1), 1e-12, 1 - 1e-12))
-        U /= np.linalg.norm(U, axis=1, keepdims=True)
-    return center + radius * U
-
-
-def vdot_stats(field, X: np.ndarray, attractor: np.ndarray, length: float) -> tuple[dict, np.ndarray]:
-    """Statistics of ``Vdot = (xi - xi*)^T f(xi)`` on samples ``X`` (n, d); also returns ``f(X)``."""
-    E = X - attractor
-    e2 = np.einsum("ni,ni->n", E, E)
-    keep = e2 > (1e-9 * length) ** 2  # 0/0 at the attractor itself
-    with np.errstate(over="ignore", invalid="ignore"):
-        F = np.asarray(field(X), dtype=float)
-    finite = np.all(np.isfinite(F), axis=1)
-    vd = np.einsum("ni,ni->n", E, F)
-    ratio = np.full(X.shape[0], -np.inf)
-    ok = keep & finite
-    ratio[ok] = vd[ok] / e2[ok]
-    positive = ok & (vd > VDOT_COS_TOL * np.sqrt(e2) * np.linalg.norm(F, axis=1))
-    i = int(np.argmax(ratio)) if ok.any() else 0
-    stats = {
-        "n": int(ok.sum()), "n_nonfinite": int((keep & ~finite).sum()),
-        "max_ratio": float(ratio[i]) if ok.any() else None, "worst_point": X[i].tolist(),
-        "n_positive": int(positive.sum()), "fraction_positive": float(positive.sum() / max(ok.sum(), 1)),
-    }
-    return stats, F
-
-
-# ------------------------------------------------------------------ equilibria
-def _jacobian_fn(field, length: float):
-    if isinstance(field, GMRField):
-        return field.jacobian
-    return lambda X: numerical_jacobian(field, X, length)
-
-
-def _classify(eig: np.ndarray) -> str:
-    re = eig.real
-    if np.all(re < 0):
-        return "stable"
-    if np.all(re > 0):
-        return "unstable"
-    if np.any(re > 0) and np.any(re < 0):
-        return "saddle"
-    return "degenerate"
-
-
-def find_equilibria(field, seeds: np.ndarray, attractor: np.ndarray, length: float,
-                    speed: float) -> list:
-    """Roots of ``f`` from ``seeds`` (scipy ``root``) away from the attractor, deduplicated."""
-    from scipy.optimize import root
-
-    jac = _jacobian_fn(field, length)
-    found = []
-    with np.errstate(all="ignore"):
-        for x0 in seeds[:N_ROOT_SEEDS]:
-            sol = root(lambda x: np.asarray(field(x[None]), float)[0], x0,
-                       jac=lambda x: jac(x[None])[0], method="hybr")
-            x = sol.x
-            if not np.all(np.isfinite(x)):
-                continue
-            fx = float(np.linalg.norm(np.asarray(field(x[None]), float)[0]))
-            dist = float(np.linalg.norm(x - attractor))
-            if fx > EQUILIBRIUM_TOL_REL * speed or dist <= SPURIOUS_MIN_DIST_REL * length:
-                continue
-            if any(np.linalg.norm(x - e["location"]) <= DEDUP_REL * length for e in found):
-                continue
-            eig = np.linalg.eigvals(jac(x[None])[0])
-            found.append({"location": x, "speed": fx, "distance_to_attractor": dist,
-                          "jacobian_eigenvalues": [[float(v.real), float(v.imag)] for v in eig],
-                          "type": _classify(eig)})
-    for e in found:
-        e["location"] = e["location"].tolist()
-    return found
-
-
-def _eig_dict(J: np.ndarray) -> dict:
-    w, V = np.linalg.eig(J)
-    return {"eigenvalues": [[float(v.real), float(v.imag)] for v in w],
-            "eigenvectors": [[[float(c.real), float(c.imag)] for c in V[:, i]] for i in range(len(w))],
-            "jacobian": J.tolist(), "type": _classify(w)}
-
-
-def _worth_extending(result: RolloutResult, field, speed: float) -> np.ndarray:
-    """Stalled rollouts not sitting at an equilibrium (those go to the root finder instead)."""
-    with np.errstate(all="ignore"):
-        v = np.linalg.norm(np.asarray(field(result.end_points), float), axis=1)
-    return result.stalled & np.isfinite(v) & (v > EXTEND_MIN_SPEED_REL * speed)
 
 
 # ---------------------------------------------------------------------- main
@@ -448,7 +312,7 @@ def verify(model_or_field, demos: Demos | None = None, *, attractor=None, margin
     hi = lo + span
     corners = np.array([lo, hi])
     length = float(np.linalg.norm(np.max(np.abs(corners - attractor), axis=0)))
-    blo, bhi = _box(lo, hi, box_scale)
+    blo, bhi = box_around(lo, hi, box_scale)
     extent = {"data_lo": lo, "data_hi": hi, "box_lo": blo, "box_hi": bhi, "radius": length,
               "far_radii": [math.sqrt(far_scale) * length, far_scale * length]}
 
@@ -477,8 +341,8 @@ def verify(model_or_field, demos: Demos | None = None, *, attractor=None, margin
     for label, st in vdot.items():
         checks.append(Check(f"vdot_{label}", st["max_ratio"], 0.0, st["n_positive"] == 0,
                             f"max Vdot/|xi - xi*|^2 over {st['n']} samples; {st['n_positive']} positive"))
-    jac = _jacobian_fn(f, length)
-    attractor_jacobian = _eig_dict(jac(attractor[None])[0])
+    jac = jacobian_function(f, length)
+    attractor_jacobian = eig_summary(jac(attractor[None])[0])
     timings["vdot"] = time.perf_counter() - t0
 
     roll_stats, spurious, result = {}, [], None
@@ -486,11 +350,11 @@ def verify(model_or_field, demos: Demos | None = None, *, attractor=None, margin
         t0 = time.perf_counter()
         demo_starts = (np.array([dm.positions[0] for dm in demos.demos]) if demos is not None
                        else np.zeros((0, d)))
-        rand = blo + (bhi - blo) * _sobol(n_random_starts, d, seed + 2) if n_random_starts else \
+        rand = blo + (bhi - blo) * sobol_unit(n_random_starts, d, seed + 2) if n_random_starts else \
             np.zeros((0, d))
         starts = np.vstack([demo_starts, rand])
         if starts.shape[0] == 0:
-            starts = blo + (bhi - blo) * _sobol(8, d, seed + 2)
+            starts = blo + (bhi - blo) * sobol_unit(8, d, seed + 2)
         dt, max_time = auto_settings(f, starts, attractor)
         if demos is not None:
             max_time = ROLLOUT_TIME_FACTOR * max(float(dm.times[-1] - dm.times[0]) for dm in demos.demos)
@@ -498,7 +362,7 @@ def verify(model_or_field, demos: Demos | None = None, *, attractor=None, margin
         result = rollout(f, starts, attractor=attractor, dt=dt, max_time=max_time,
                          tol=ROLLOUT_TOL_REL * length, divergence_factor=10 * far_scale)
         result = extend(f, result, attractor, ROLLOUT_EXTEND_FACTOR * max_time,
-                        which=_worth_extending(result, f, speed))
+                        which=worth_extending(result, f, speed))
         nd = demo_starts.shape[0]
         conv = result.converged
         roll_stats = {

@@ -4,17 +4,15 @@ import pytest
 from seds_casadi.data import (
     Demo,
     Demos,
-    curl_field,
     lasa_names,
     load_csv,
     load_lasa,
     load_npz,
     preprocess,
     protocol_p1,
-    synthetic_linear,
-    synthetic_nonlinear,
 )
 from seds_casadi.exceptions import InputError
+from seds_casadi.synthetic import curl_field, synthetic_linear, synthetic_nonlinear
 from tests.tolerances import TOL_EXACT, TOL_STAT
 
 

@@ -3,12 +3,12 @@ import inspect
 import numpy as np
 import pytest
 
-from seds_casadi.data import synthetic_nonlinear
 from seds_casadi.estimator import SEDS
 from seds_casadi.exceptions import InputError
 from seds_casadi.init import fit_em, stabilize
 from seds_casadi.metrics import eq23
 from seds_casadi.solve import DEFAULT_MARGIN
+from seds_casadi.synthetic import synthetic_nonlinear
 
 # Curl-field demos (data.curl_field): curved but globally stable, d = 2, 3 demos x 150 samples.
 DEMOS = synthetic_nonlinear([[3.0, 0.5], [-1.0, 3.0], [2.0, -2.5]], n_steps=150, dt=0.02)

@@ -3,7 +3,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from seds_casadi.data import load_lasa, protocol_p1, synthetic_nonlinear
+from seds_casadi.data import load_lasa, protocol_p1
 from seds_casadi.exceptions import InputError
 from seds_casadi.init import bic, fit_em, select_k_bic, stabilize
 from seds_casadi.metrics import (
@@ -16,6 +16,7 @@ from seds_casadi.metrics import (
     velocity_rmse,
 )
 from seds_casadi.model import parameter_count
+from seds_casadi.synthetic import synthetic_nonlinear
 from tests.tolerances import TOL_EXACT
 
 

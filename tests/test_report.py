@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 from matplotlib.figure import Figure
 
-from seds_casadi.data import synthetic_linear
 from seds_casadi.exceptions import InputError
 from seds_casadi.plotting import figure_counterexample, plot_streamlines, plot_vdot_sign
 from seds_casadi.report import write_report
+from seds_casadi.synthetic import synthetic_linear
 from seds_casadi.verify import verify
 from seds_casadi.zoo import counterexample, random_certified
 

@@ -8,12 +8,12 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from seds_casadi.data import synthetic_linear, synthetic_nonlinear
 from seds_casadi.exceptions import InputError, SolverError
 from seds_casadi.init import fit_em, stabilize
 from seds_casadi.model import GMM
 from seds_casadi.problem import build_problem
 from seds_casadi.solve import DEFAULT_MARGIN, SolverWarning, map_status, solve
+from seds_casadi.synthetic import synthetic_linear, synthetic_nonlinear
 from seds_casadi.verify import verify
 from tests.tolerances import TOL_SOLVER, TOL_STAT
 

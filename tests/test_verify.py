@@ -7,9 +7,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from seds_casadi.data import Demos, synthetic_linear
+from seds_casadi.data import Demos
 from seds_casadi.exceptions import InputError
 from seds_casadi.model import GMM
+from seds_casadi.synthetic import synthetic_linear
 from seds_casadi.verify import VERDICT_CERTIFIED, verify
 from seds_casadi.zoo import counterexample
 from tests.tolerances import TOL_EXACT

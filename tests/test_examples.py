@@ -1,0 +1,39 @@
+"""The examples and README's Python snippet run as documented (slow: each fits LASA models)."""
+
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+@pytest.mark.slow
+def test_fig5_example_refuses_the_counterexample(tmp_path):
+    proc = subprocess.run([sys.executable, str(ROOT / "examples" / "fig5_counterexample.py"),
+                           str(tmp_path)], capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    assert (tmp_path / "fig5_counterexample.png").stat().st_size > 10_000
+    assert "not certified" in proc.stdout
+
+
+@pytest.mark.slow
+def test_gmr_vs_seds_example(tmp_path):
+    proc = subprocess.run([sys.executable, str(ROOT / "examples" / "lasa_gmr_vs_seds.py"), "Sine",
+                           str(tmp_path)], capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    lines = dict(line.split(": ", 1) for line in proc.stdout.splitlines() if ": " in line)
+    assert lines["SEDS-Likelihood"].startswith("certified globally asymptotically stable")
+    assert lines["GMR (EM only)"].startswith("not certified")
+    assert (tmp_path / "Sine_gmr_vs_seds.png").is_file()
+
+
+@pytest.mark.slow
+def test_readme_python_snippet_runs(tmp_path, monkeypatch):
+    text = (ROOT / "README.md").read_text()
+    code = re.search(r"## Five lines of Python\s+```python\n(.*?)```", text, re.S).group(1)
+    monkeypatch.chdir(tmp_path)
+    exec(compile(code, "README.md", "exec"), {})
+    assert (tmp_path / "angle.json").is_file()
