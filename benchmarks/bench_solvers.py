@@ -8,35 +8,16 @@ Writes its section of docs/benchmarks.md between the bench_solvers markers and p
 from __future__ import annotations
 
 import argparse
-import datetime
-import os
-import platform
 import statistics
 import time
 import warnings
-from pathlib import Path
 
-import casadi as ca
-import numpy as np
-
+from _common import header, write_section
 from seds_casadi.data import load_lasa, protocol_p1
 from seds_casadi.init import fit_em, stabilize
 from seds_casadi.metrics import eq23
 from seds_casadi.problem import build_problem
 from seds_casadi.solve import DEFAULT_MARGIN, SolverWarning, solve
-
-START, END = "<!-- bench_solvers:start -->", "<!-- bench_solvers:end -->"
-DOC = Path(__file__).resolve().parents[1] / "docs" / "benchmarks.md"
-
-
-def cpu_model() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown"
 
 
 def run_one(shape: str, solver: str, objective: str, K: int, repeats: int) -> dict:
@@ -80,11 +61,9 @@ def main(argv=None) -> str:
     ap.add_argument("--no-write", action="store_true")
     args = ap.parse_args(argv)
     lines = [
-        "## Solvers (benchmarks/bench_solvers.py)",
+        f"## Solvers, {args.objective} (benchmarks/bench_solvers.py)",
         "",
-        f"Date {datetime.date.today().isoformat()}; machine: {os.cpu_count()} cores "
-        f"(shared), {cpu_model()}; Python {platform.python_version()}, casadi "
-        f"{ca.__version__}, numpy {np.__version__}.",
+        header(),
         f"Protocol P1, K = {args.K}, objective {args.objective}, margin {DEFAULT_MARGIN:g} 1/s, "
         f"initial guess Algorithm 1 (EM seed 0); median of {args.repeats} run(s). "
         "build = symbolic problem + solver construction; solve = wall time of the solver "
@@ -107,17 +86,7 @@ def main(argv=None) -> str:
     lines.append("")
     section = "\n".join(lines)
     if not args.no_write:
-        DOC.parent.mkdir(parents=True, exist_ok=True)
-        text = DOC.read_text() if DOC.exists() else "# Benchmarks\n"
-        block = f"{START}\n{section}\n{END}"
-        if START in text and END in text:
-            head, rest = text.split(START, 1)
-            text = head + block + rest.split(END, 1)[1]
-        else:
-            text = text.rstrip("\n") + "\n\n" + block + "\n"
-        tmp = DOC.with_name(DOC.name + ".part")
-        tmp.write_text(text)
-        tmp.replace(DOC)
+        write_section(f"bench_solvers_{args.objective}", section)
     return section
 
 

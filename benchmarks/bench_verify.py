@@ -7,39 +7,14 @@ Prints the tables and writes them into docs/benchmarks.md between the markers
 """
 
 import argparse
-import datetime
-import os
-import platform
 import statistics
 import time
-from pathlib import Path
 
-import numpy as np
-
+from _common import DOC, header, write_section
 from seds_casadi.data import lasa_names, load_lasa, protocol_p1
 from seds_casadi.init import fit_em
 from seds_casadi.verify import verify
 from seds_casadi.zoo import random_certified
-
-START, END = "<!-- bench_verify:start -->", "<!-- bench_verify:end -->"
-DOC = Path(__file__).resolve().parents[1] / "docs" / "benchmarks.md"
-
-
-def machine() -> str:
-    cpu = "unknown"
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    import control
-    import scipy
-
-    return (f"Machine: {os.cpu_count()} cores (nproc), {cpu}; shared with other jobs. "
-            f"Python {platform.python_version()}, numpy {np.__version__}, scipy {scipy.__version__}, "
-            f"python-control {control.__version__}. Date: {datetime.date.today().isoformat()}.")
 
 
 def median_time(fn, repeats: int) -> float:
@@ -97,25 +72,12 @@ def lasa_table() -> tuple[list[str], list[str]]:
     return summary, rows
 
 
-def write_section(text: str) -> None:
-    DOC.parent.mkdir(parents=True, exist_ok=True)
-    old = DOC.read_text() if DOC.exists() else "# Benchmarks\n"
-    block = f"{START}\n{text}\n{END}"
-    if START in old and END in old:
-        new = old[: old.index(START)] + block + old[old.index(END) + len(END):]
-    else:
-        new = old.rstrip("\n") + "\n\n" + block + "\n"
-    tmp = DOC.with_name(DOC.name + ".part")
-    tmp.write_text(new)
-    tmp.replace(DOC)
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--no-write", action="store_true")
     args = parser.parse_args()
-    head = machine()
+    head = header()
     print(head)
     timing = timing_table(args.repeats)
     print("\n".join(timing))
@@ -131,7 +93,7 @@ def main() -> None:
         "<details><summary>Per shape</summary>", "", *rows, "", "</details>",
     ])
     if not args.no_write:
-        write_section(text)
+        write_section("bench_verify", text)
         print(f"wrote section into {DOC}")
 
 

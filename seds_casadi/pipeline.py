@@ -133,7 +133,7 @@ def run_problem(problem_path: Path, out_dir: Path, log=_quiet) -> dict:
         )
         model.save(stage / "model.json")
         write_json_atomic(stage / "solve.json", record)
-        write_report(stage, model, verification, demos=demos, title=spec.name)
+        write_report(stage, model, verification, demos=demos, title=spec.name, training=record)
         out_dir.mkdir(exist_ok=True)
         names = sorted(p.name for p in stage.iterdir())
         for name in names:

@@ -78,10 +78,43 @@ def _tolerance_text() -> str:
     return ", ".join(f"{k} = {v:g}" for k, v in TOLERANCES.items())
 
 
-def render_markdown(v: VerificationReport, title: str) -> str:
-    """The ``report.md`` text."""
+TRAIN_HEAD = ["item", "value"]
+
+
+def _training_tables(training: dict | None) -> tuple[list, list]:
+    """Rows of the training summary and of the BIC curve from a solve.json record."""
+    if not training:
+        return [], []
+    sel = training.get("selection") or {}
+    rows = [[k, _fmt(training.get(key))] for k, key in (
+        ("objective", "objective"), ("K", "n_components"), ("solver status", "status"),
+        ("solver's own status", "raw_status"), ("iterations", "iterations"),
+        ("objective value", "objective_value"), ("initial objective", "initial_objective_value"),
+        ("returned best feasible iterate", "returned_best_feasible"),
+        ("training time [s]", "train_time_s")) if training.get(key) is not None]
+    if sel.get("n_components") is not None and training.get("n_components") is None:
+        rows.insert(1, ["K", _fmt(sel["n_components"])])
+    bic = sel.get("bic") or training.get("bic") or {}
+    bic_rows = [[k, _fmt(v)] for k, v in bic.items()]
+    if bic_rows and (sel.get("k_at_range_edge") or training.get("k_at_range_edge")):
+        bic_rows.append(["note", "the chosen K is the top of the range: a larger K may fit better"])
+    return rows, bic_rows
+
+
+def _training_markdown(training: dict | None) -> list:
+    rows, bic_rows = _training_tables(training)
+    parts = ["## Training", "", _md_table(TRAIN_HEAD, rows), ""] if rows else []
+    if bic_rows:
+        source = (training.get("selection") or {}).get("bic_source") or "em"
+        parts += [f"BIC (eq. 22) over K ({source}):", "", _md_table(["K", "BIC"], bic_rows), ""]
+    return parts
+
+
+def render_markdown(v: VerificationReport, title: str, training: dict | None = None) -> str:
+    """The ``report.md`` text; ``training`` is the run's solve.json record, if any."""
     checks, comps, eqs = _tables(v)
     parts = [f"# {title}", "", f"**Verdict: {v.statement}**", "", "```", v.summary(), "```", "",
+             *_training_markdown(training),
              "A positive Vdot sample means *not certified by V = |xi - xi\\*|^2*, not *unstable*;",
              "diverging rollouts and spurious equilibria are direct evidence of failure.", "",
              "## Checks", "", _md_table(CHECK_HEAD, checks), ""]
@@ -102,7 +135,8 @@ th{background:#eee}tr.fail td{background:#fde0dc}.verdict{font-size:1.2em;paddin
 .ok{background:#e0f2e0}.no{background:#fde0dc}img{max-width:100%}pre{background:#f6f6f6;padding:.6em}"""
 
 
-def render_html(v: VerificationReport, title: str, figures: dict) -> str:
+def render_html(v: VerificationReport, title: str, figures: dict,
+                training: dict | None = None) -> str:
     """The ``report.html`` text; ``figures`` maps captions to base64 PNG strings."""
     checks, comps, eqs = _tables(v)
     cls = "ok" if v.certified else "no"
@@ -113,6 +147,11 @@ def render_html(v: VerificationReport, title: str, figures: dict) -> str:
              "<p>A positive Vdot sample means <i>not certified by V = |xi - xi*|<sup>2</sup></i>, "
              "not <i>unstable</i>; diverging rollouts and spurious equilibria are direct evidence."
              "</p>"]
+    rows, bic_rows = _training_tables(training)
+    if rows:
+        parts += ["<h2>Training</h2>", _html_table(TRAIN_HEAD, rows)]
+    if bic_rows:
+        parts += ["<p>BIC (eq. 22) over K:</p>", _html_table(["K", "BIC"], bic_rows)]
     for caption, data in figures.items():
         parts.append(f"<figure><img alt='{html.escape(caption)}' src='data:image/png;base64,{data}'>"
                      f"<figcaption>{html.escape(caption)}</figcaption></figure>")
@@ -126,7 +165,7 @@ def render_html(v: VerificationReport, title: str, figures: dict) -> str:
 
 
 def write_report(out_dir, model_or_field, verification: VerificationReport, demos=None,
-                 title: str | None = None) -> dict[str, Path]:
+                 title: str | None = None, training: dict | None = None) -> dict[str, Path]:
     """Write ``verify.json``, ``report.md`` and ``report.html`` into ``out_dir``.
 
     Parameters
@@ -140,6 +179,8 @@ def write_report(out_dir, model_or_field, verification: VerificationReport, demo
     demos : Demos, optional
         Drawn on the streamline figure.
     title : str, optional
+    training : dict, optional
+        The run's solve.json record: adds a training summary and the BIC curve.
 
     Returns
     -------
@@ -157,7 +198,7 @@ def write_report(out_dir, model_or_field, verification: VerificationReport, demo
     data["versions"] = library_versions()
     paths = {"json": out / "verify.json", "markdown": out / "report.md", "html": out / "report.html"}
     write_text_atomic(paths["json"], (json.dumps(data, indent=1, allow_nan=False) + "\n").encode())
-    write_text_atomic(paths["markdown"], render_markdown(verification, title).encode())
+    write_text_atomic(paths["markdown"], render_markdown(verification, title, training).encode())
     figures = {}
     d = int(np.asarray(verification.attractor).shape[0])
     if d >= 2:
@@ -169,5 +210,5 @@ def write_report(out_dir, model_or_field, verification: VerificationReport, demo
         if verification.components:
             figures["Per-component eigenvalues of A_k and lambda_max(A_k + A_k^T)"] = \
                 _png(figure_eigenvalues(verification))
-    write_text_atomic(paths["html"], render_html(verification, title, figures).encode())
+    write_text_atomic(paths["html"], render_html(verification, title, figures, training).encode())
     return paths

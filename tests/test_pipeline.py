@@ -71,3 +71,17 @@ def test_bundled_problems_solve(tmp_path):
         proc = run_cli("solve", str(problem), "--out", str(tmp_path / problem.stem))
         expected = (0, 1) if "gmr" in problem.stem else (0,)
         assert proc.returncode in expected, (problem.name, proc.stderr)
+
+
+def test_k_range_reports_the_bic_curve(tmp_path):
+    problem = write(tmp_path, SEDS_PROBLEM.replace("n_components = 2", "k_range = [1, 3]"))
+    out = tmp_path / "run"
+    proc = run_cli("solve", str(problem), "--out", str(out))
+    assert proc.returncode == 0, proc.stderr
+    sel = json.loads((out / "solve.json").read_text())["selection"]
+    assert sel["bic_source"] == "seds-likelihood" and set(sel["bic"]) == {"1", "2", "3"}
+    finite = {int(k): v for k, v in sel["bic"].items() if v is not None}
+    assert sel["n_components"] == min(finite, key=finite.get)
+    report = (out / "report.md").read_text()
+    assert "## Training" in report and "BIC (eq. 22)" in report
+    assert "K sweep: K=3 (3/3)" in proc.stderr
