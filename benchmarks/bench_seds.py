@@ -18,6 +18,8 @@ import argparse
 import json
 import time
 
+import numpy as np
+
 from _common import ROOT, header, summary, table, write_section
 from seds_casadi.data import lasa_names, load_lasa, protocol_p1
 from seds_casadi.init import fit_em
@@ -49,11 +51,19 @@ def gmr(demos, K):
             "certified": bool(verify(m, demos, rollouts=False).certified)}
 
 
+def away_fraction(demos) -> float:
+    """Fraction of samples moving away from the target, ``(x - xi*) . xd > 0``.
+
+    Theorem 1 makes ``|xi - xi*|`` decrease everywhere, so these samples cannot be matched.
+    """
+    return float(np.mean(np.sum((demos.X - demos.target) * demos.Xd, axis=1) > 0))
+
+
 def run(shapes, objectives, starts, sweep):
     rows = []
     for i, name in enumerate(shapes):
         demos = protocol_p1(load_lasa(name))
-        row = {"name": name, "n": demos.n_samples}
+        row = {"name": name, "n": demos.n_samples, "away": away_fraction(demos)}
         for obj in objectives:
             row[f"{obj}_k6"] = one(demos, obj, n_components=6)
             if starts > 1 and obj == "likelihood":
@@ -77,7 +87,10 @@ def render(rows, objectives, starts) -> str:
            "e = eq. 23 averaged over the training points; wall = training wall time per shape in "
            "seconds including the symbolic build (and, for the sweep, all ten K); iters = solver "
            "iterations of the chosen solve; n_p = free parameters (DESIGN.md section 1); verdict = "
-           "the verification module's Theorem 1 certificate. GMR = unconstrained EM at the same K.",
+           "the verification module's Theorem 1 certificate. GMR = unconstrained EM at the same K. "
+           "away = fraction of the shape's samples that move away from the target "
+           "((x - xi*) . xd > 0), which no model meeting Theorem 1 can follow (docs/theory.md "
+           "section 6).",
            ""]
     configs = [("k6", "K = 6, one solve"), ("k6_starts", f"K = 6, best of {starts} EM seeds"),
                ("bic", "K by BIC over 1..10")]
@@ -87,12 +100,12 @@ def render(rows, objectives, starts) -> str:
             if col not in rows[0]:
                 continue
             gkey = "gmr_k6" if key != "bic" else f"gmr_{obj}_bic"
-            body = [[r["name"], r[col]["K"], r[col]["n_p"], r[col]["e"], r[gkey]["e"],
+            body = [[r["name"], r["away"], r[col]["K"], r[col]["n_p"], r[col]["e"], r[gkey]["e"],
                      r[col]["iters"], r[col]["status"], f"{r[col]['build_s']:.2f}",
                      f"{r[col]['wall_s']:.2f}", verdict(r[col]["certified"]),
                      verdict(r[gkey]["certified"])] for r in rows]
             out += [f"### SEDS-{'Likelihood' if obj == 'likelihood' else 'MSE'}, {label}", "",
-                    table(["shape", "K", "n_p", "e SEDS", "e GMR", "iters", "status", "build [s]",
+                    table(["shape", "away", "K", "n_p", "e SEDS", "e GMR", "iters", "status", "build [s]",
                            "wall [s]", "SEDS verdict", "GMR verdict"], body), ""]
             for subset_label, subset in (
                     ("all 30 shapes", rows),
@@ -122,12 +135,19 @@ def main():
     parser.add_argument("--objectives", nargs="*", default=["likelihood", "mse"])
     parser.add_argument("--no-sweep", action="store_true")
     parser.add_argument("--no-write", action="store_true")
+    parser.add_argument("--render-only", action="store_true",
+                        help="re-render the tables from benchmarks/results/ without solving")
     args = parser.parse_args()
-    rows = run(args.shapes or lasa_names(), args.objectives, args.starts, not args.no_sweep)
+    tag = "_".join(args.objectives)
+    if args.render_only:
+        rows = json.loads((RESULTS / f"bench_seds_{tag}.json").read_text())
+        for r in rows:
+            r.setdefault("away", away_fraction(protocol_p1(load_lasa(r["name"]))))
+    else:
+        rows = run(args.shapes or lasa_names(), args.objectives, args.starts, not args.no_sweep)
     text = render(rows, args.objectives, args.starts)
     print(text)
     if not args.no_write and not args.shapes:
-        tag = "_".join(args.objectives)
         RESULTS.mkdir(exist_ok=True)
         (RESULTS / f"bench_seds_{tag}.json").write_text(json.dumps(rows, indent=1, default=float))
         write_section(f"bench_seds_{tag}", text)

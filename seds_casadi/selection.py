@@ -24,7 +24,7 @@ from .init import DEFAULT_REG_COVAR, fit_em, select_k_bic, stabilize
 from .model import parameter_count
 from .problem import build_problem
 from .solve import DEFAULT_MARGIN, SolveResult, solve
-from .verify import verify
+from .verify import is_certified
 
 
 def _quiet(message: str) -> None:
@@ -57,7 +57,7 @@ class FitOutcome:
     result : SolveResult
         The best start at the chosen ``K``.
     certified : bool
-        Theorem 1 certificate of ``result.model`` (verification module, no rollouts).
+        Theorem 1 certificate of ``result.model`` (:func:`seds_casadi.verify.is_certified`).
     starts : list of StartRecord
     bic : dict[int, float] or None
         BIC curve over ``K`` (SEDS BIC for likelihood, EM BIC otherwise).
@@ -134,7 +134,7 @@ def multistart(X, Xd, attractor, n_components: int, *, objective: str = "likelih
             result = solve(X, Xd, attractor, initial, objective=objective, margin=margin,
                            encoding=encoding, solver=solver, solver_options=solver_options,
                            out_dir=out, problem=problem, seed=start_seed)
-            certified = verify(result.model, margin=margin, rollouts=False).certified
+            certified = is_certified(result.model, margin)
             starts.append(StartRecord(n_components, start_seed, result.status,
                                       float(result.objective_value),
                                       float(result.initial_objective_value), int(result.iterations),

@@ -234,6 +234,39 @@ def certificate(gmm: GMM, attractor: np.ndarray, margin: float, length: float):
 
 
 # ---------------------------------------------------------------------- main
+def data_box(model_or_field, demos, attractor: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The data extent (always containing the attractor): from the demos, else from the GMM's
+    ``mu_x +- 3 sqrt(diag Sigma_x)``; never degenerate."""
+    d = attractor.shape[0]
+    if demos is not None:
+        pts = np.vstack([demos.X, attractor[None]])
+        lo, hi = pts.min(axis=0), pts.max(axis=0)
+    elif isinstance(model_or_field, GMM):
+        mx = model_or_field.means[:, :d]
+        sd = np.sqrt(np.diagonal(model_or_field.covariances[:, :d, :d], axis1=1, axis2=2))
+        lo = np.minimum((mx - 3 * sd).min(axis=0), attractor)
+        hi = np.maximum((mx + 3 * sd).max(axis=0), attractor)
+    else:
+        raise InputError("Expected demos for a plain vector field (they set the sample box), got None")
+    span = np.maximum(hi - lo, 1e-6 * max(float(np.max(hi - lo)), 1.0))
+    return lo, lo + span
+
+
+def extent_radius(lo: np.ndarray, hi: np.ndarray, attractor: np.ndarray) -> float:
+    """Distance from the attractor to the farthest corner of the box ``[lo, hi]``."""
+    return float(np.linalg.norm(np.max(np.abs(np.array([lo, hi]) - attractor), axis=0)))
+
+
+def is_certified(gmm: GMM, margin: float = 0.0, demos: Demos | None = None) -> bool:
+    """Theorem 1 certificate alone (no sampled checks): what :func:`verify` reports as
+    ``certified``, at a fraction of its cost (used to rank multi-start results)."""
+    if not isinstance(gmm, GMM):
+        raise InputError(f"Expected a GMM, got {type(gmm).__name__}")
+    lo, hi = data_box(gmm, demos, gmm.attractor)
+    checks, _ = certificate(gmm, gmm.attractor, float(margin), extent_radius(lo, hi, gmm.attractor))
+    return all(c.passed for c in checks)
+
+
 def verify(model_or_field, demos: Demos | None = None, *, attractor=None, margin: float = 0.0,
            n_samples: int = 100_000, box_scale: float = 3.0, far_scale: float = 100.0,
            n_random_starts: int = 64, seed: int = 0, rollouts: bool = True) -> VerificationReport:
@@ -297,21 +330,8 @@ def verify(model_or_field, demos: Demos | None = None, *, attractor=None, margin
         raise InputError(f"Expected the field to return shape (n, {d}) for X of shape (1, {d}), "
                          f"got {probe.shape}")
 
-    # extent: the data box, always containing the attractor
-    if demos is not None:
-        pts = np.vstack([demos.X, attractor[None]])
-        lo, hi = pts.min(axis=0), pts.max(axis=0)
-    elif is_gmm:
-        mx = model_or_field.means[:, :d]
-        sd = np.sqrt(np.diagonal(model_or_field.covariances[:, :d, :d], axis1=1, axis2=2))
-        lo = np.minimum((mx - 3 * sd).min(axis=0), attractor)
-        hi = np.maximum((mx + 3 * sd).max(axis=0), attractor)
-    else:
-        raise InputError("Expected demos for a plain vector field (they set the sample box), got None")
-    span = np.maximum(hi - lo, 1e-6 * max(float(np.max(hi - lo)), 1.0))
-    hi = lo + span
-    corners = np.array([lo, hi])
-    length = float(np.linalg.norm(np.max(np.abs(corners - attractor), axis=0)))
+    lo, hi = data_box(model_or_field, demos, attractor)
+    length = extent_radius(lo, hi, attractor)
     blo, bhi = box_around(lo, hi, box_scale)
     extent = {"data_lo": lo, "data_hi": hi, "box_lo": blo, "box_hi": bhi, "radius": length,
               "far_radii": [math.sqrt(far_scale) * length, far_scale * length]}

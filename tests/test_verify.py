@@ -255,3 +255,13 @@ def test_condition_c_is_about_definiteness_not_conditioning():
     report = verify(flat, rollouts=False)
     assert not report.certified
     assert [c.name for c in report.failed_checks if c.kind == "certificate"] == ["theorem1_c[0]"]
+
+
+def test_is_certified_agrees_with_verify():
+    from seds_casadi.verify import is_certified
+    from seds_casadi.zoo import random_certified
+
+    for model in (counterexample(), random_certified(3, 2, seed=5), random_certified(2, 3, seed=6)):
+        assert is_certified(model) == verify(model, rollouts=False).certified
+        assert is_certified(model, margin=50.0) == verify(model, margin=50.0, rollouts=False).certified
+    assert not is_certified(random_certified(2, 2, seed=1), margin=1e6)
