@@ -24,8 +24,8 @@ def test_estimator_returns_certified_accurate_model(fitted):
     assert fitted.model_.meta["verification"] == fitted.verification_.statement
     assert fitted.n_components_ == 3
     e = eq23(DEMOS.Xd, fitted.predict(DEMOS.X))
-    # A 3-component SEDS model of this smooth field: measured e ~ 0.05; Algorithm 1's guess is
-    # above 0.3, so the bound checks that the solve learned the curvature.
+    # A 3-component SEDS model of this smooth field: measured e = 0.087; Algorithm 1's guess
+    # scores 0.57, so the bound checks that the solve learned the curvature.
     assert e < 0.15
     guess = stabilize(fit_em(DEMOS.X, DEMOS.Xd, 3, random_state=0), DEMOS.target, DEFAULT_MARGIN)
     assert e < eq23(DEMOS.Xd, guess.velocity(DEMOS.X))
@@ -39,7 +39,7 @@ def test_fit_with_arrays_matches_fit_with_demos(fitted):
 def test_mse_objective_fits_too():
     est = SEDS(n_components=2, objective="mse").fit(DEMOS)
     assert est.verification_.certified
-    assert eq23(DEMOS.Xd, est.predict(DEMOS.X)) < 0.3
+    assert eq23(DEMOS.Xd, est.predict(DEMOS.X)) < 0.1  # measured 0.028
 
 
 def test_init_only_stores_and_params_round_trip():
