@@ -60,3 +60,7 @@ def progress(message: str) -> None:
     import sys
 
     print(f"[seds-casadi] {message}", file=sys.stderr, flush=True)
+
+
+def quiet(message: str) -> None:
+    """The default ``log`` callback: discard progress lines."""

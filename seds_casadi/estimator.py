@@ -12,7 +12,7 @@ import inspect
 import numpy as np
 
 from ._checks import as_array
-from ._io import progress
+from ._io import progress, quiet
 from .data import Demos
 from .exceptions import InputError, NotCertifiedError
 from .init import DEFAULT_REG_COVAR
@@ -148,7 +148,7 @@ class SEDS:
                            objective=self.objective, n_starts=self.n_starts, seed=self.random_state,
                            margin=self.margin, encoding=self.encoding, solver=self.solver,
                            solver_options=self.solver_options, reg_covar=self.reg_covar,
-                           log=progress if self.verbose else (lambda _: None))
+                           log=progress if self.verbose else quiet)
         report = verify(outcome.result.model, demos, margin=self.margin)
         if self.require_certified and not report.certified:
             raise NotCertifiedError(f"verification refused the learned model: {report.statement}")

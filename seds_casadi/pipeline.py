@@ -10,17 +10,13 @@ import tempfile
 import time
 from pathlib import Path
 
-from ._io import write_json_atomic
+from ._io import quiet, write_json_atomic
 from ._versions import library_versions
 from .init import fit_em, select_k_bic
 from .problem_file import ProblemSpec, load_problem_data, parse_problem
 
 
-def _quiet(message: str) -> None:
-    pass
-
-
-def fit_em_problem(spec: ProblemSpec, demos, log=_quiet):
+def fit_em_problem(spec: ProblemSpec, demos, log=quiet):
     """Unconstrained GMR (``kind = "em"``): EM at a fixed K or K by BIC.
 
     Returns
@@ -52,7 +48,7 @@ def fit_em_problem(spec: ProblemSpec, demos, log=_quiet):
     return model, record
 
 
-def fit_seds_problem(spec: ProblemSpec, demos, log=_quiet, log_dir: Path | None = None):
+def fit_seds_problem(spec: ProblemSpec, demos, log=quiet, log_dir: Path | None = None):
     """SEDS (likelihood / mse / direction) as the problem file asks: multi-start, K sweep.
 
     Returns
@@ -88,7 +84,7 @@ def fit_seds_problem(spec: ProblemSpec, demos, log=_quiet, log_dir: Path | None 
     return result.model, record
 
 
-def run_problem(problem_path: Path, out_dir: Path, log=_quiet) -> dict:
+def run_problem(problem_path: Path, out_dir: Path, log=quiet) -> dict:
     """Solve the problem file, verify the model and write the run folder.
 
     Files are staged in a temporary folder beside ``out_dir`` and moved in at the end.

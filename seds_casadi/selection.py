@@ -19,16 +19,13 @@ from pathlib import Path
 import numpy as np
 
 from ._checks import check_positive_int
+from ._io import quiet
 from .exceptions import InputError
 from .init import DEFAULT_REG_COVAR, fit_em, select_k_bic, stabilize
 from .model import parameter_count
 from .problem import build_problem
 from .solve import DEFAULT_MARGIN, SolveResult, solve
 from .verify import is_certified
-
-
-def _quiet(message: str) -> None:
-    pass
 
 
 @dataclass
@@ -99,7 +96,7 @@ class FitOutcome:
 def multistart(X, Xd, attractor, n_components: int, *, objective: str = "likelihood",
                n_starts: int = 1, seed: int = 0, margin: float = DEFAULT_MARGIN,
                encoding: str = "minors", solver: str = "ipopt", solver_options: dict | None = None,
-               reg_covar: float = DEFAULT_REG_COVAR, log=_quiet,
+               reg_covar: float = DEFAULT_REG_COVAR, log=quiet,
                log_dir: Path | None = None) -> FitOutcome:
     """Solve from ``n_starts`` EM seeds (``seed``, ``seed + 1``, ...) and keep the best.
 
@@ -174,7 +171,7 @@ def fit_seds(X, Xd, attractor, *, n_components: int | None = None, k_range=None,
              objective: str = "likelihood", n_starts: int = 1, seed: int = 0,
              margin: float = DEFAULT_MARGIN, encoding: str = "minors", solver: str = "ipopt",
              solver_options: dict | None = None, reg_covar: float = DEFAULT_REG_COVAR,
-             log=_quiet, log_dir: Path | None = None) -> FitOutcome:
+             log=quiet, log_dir: Path | None = None) -> FitOutcome:
     """SEDS at a fixed ``K`` (``n_components``) or with ``K`` chosen over ``k_range``.
 
     Parameters

@@ -34,6 +34,7 @@ from .parametrize import (
     theta_from_model,
 )
 from .problem import DEFAULT_DELTA, DEFAULT_MARGIN, SEDSProblem, build_problem
+from .verify import is_certified
 
 __all__ = ["DEFAULT_DELTA", "DEFAULT_MARGIN", "STATUS_TABLE", "SolveResult", "SolverWarning",
            "certificate", "map_status", "solve"]
@@ -70,7 +71,6 @@ STATUS_TABLE = {
 }
 _UNIFIED = {"SOLVER_RET_SUCCESS": "optimal", "SOLVER_RET_LIMITED": "user_limit",
             "SOLVER_RET_INFEASIBLE": "infeasible"}
-CERT_TOL = 1e-9  # relative residual of condition (a): round-off of mu_xd = A (mu_x - xi*)
 
 
 def map_status(raw: str, unified: str | None = None) -> str:
@@ -81,23 +81,21 @@ def map_status(raw: str, unified: str | None = None) -> str:
 
 
 def certificate(model: GMM, margin: float) -> dict:
-    """Theorem 1 check in the model's units: condition (a) residual and ``lambda_max``.
+    """The verification module's Theorem 1 certificate plus the numbers solve.json reports.
+
+    Using :func:`seds_casadi.verify.is_certified` as the gate means a solve never returns a
+    model that ``verify`` would refuse.
 
     Returns
     -------
     dict
         ``ok`` (bool), ``lambda_max`` (list, per component, of ``lambda_max(A_k + A_k^T)``),
-        ``a_residual`` (max ``|b_k + A_k xi*|`` relative to ``1 + |mu_xd| + |A||xi*|``).
+        ``a_residual`` (max ``|b_k + A_k xi*|``).
     """
     A, b = model.linear_systems()
     lam = np.linalg.eigvalsh(A + np.transpose(A, (0, 2, 1))).max(axis=1)
-    d = model.n_dims
-    res = np.abs(b + A @ model.attractor).max(axis=1)
-    ref = 1.0 + np.abs(model.means[:, d:]).max(axis=1) + np.abs(A).max(axis=(1, 2)) * np.abs(
-        model.attractor).max()
-    rel = float((res / ref).max())
-    ok = bool(np.all(lam <= -margin) and rel <= CERT_TOL)
-    return {"ok": ok, "lambda_max": lam.tolist(), "a_residual": rel}
+    res = float(np.abs(b + A @ model.attractor).max())
+    return {"ok": is_certified(model, margin), "lambda_max": lam.tolist(), "a_residual": res}
 
 
 @dataclass
