@@ -18,7 +18,8 @@ from .data import Demos, origin_attractor
 from .exceptions import InputError, NotCertifiedError, NotFittedError
 from .init import DEFAULT_REG_COVAR
 from .parametrize import OBJECTIVES
-from .problem_file import ENCODINGS, SEED_MAX, SOLVERS
+from .problem_file import SEED_MAX, SOLVERS
+from .stability import ENCODING_CHOICES
 from .solve import DEFAULT_MARGIN
 
 
@@ -47,8 +48,9 @@ class SEDS:
     margin : float
         Required ``Vdot <= -margin V`` per component, in 1/time of the data
         (``-lambda_max(A_k + A_k^T)`` for ``P = I``).
-    encoding : {"minors", "cholesky"}
-        Stability constraint encoding (docs/theory.md).
+    encoding : {"auto", "minors", "cholesky"}
+        Stability constraint encoding (docs/theory.md); ``"auto"``: minors in 1-D and 2-D,
+        Cholesky from 3-D on (:func:`~seds_casadi.stability.resolve_encoding`).
     lyapunov : {"identity", "learned"} or array_like, shape (n_dims, n_dims)
         The metric ``P`` of ``V = (xi - xi*)^T P (xi - xi*)``: the paper's identity, learned
         from the data with the model, or a given symmetric positive definite matrix.
@@ -78,7 +80,7 @@ class SEDS:
     """
 
     def __init__(self, n_components=6, objective: str = "likelihood", *, k_range=(1, 10),
-                 n_starts: int = 1, margin: float = DEFAULT_MARGIN, encoding: str = "minors",
+                 n_starts: int = 1, margin: float = DEFAULT_MARGIN, encoding: str = "auto",
                  lyapunov="identity", lyapunov_solve: str = "joint",
                  solver: str = "ipopt", solver_options: dict | None = None, random_state: int = 0,
                  reg_covar: float = DEFAULT_REG_COVAR, require_certified: bool = True,
@@ -142,7 +144,7 @@ class SEDS:
             value = getattr(self, name)
             if not _is_number(value) or value < 0:
                 raise InputError(f"Expected {name} as a finite number >= 0, got {value!r}")
-        for name, options in (("encoding", ENCODINGS), ("solver", SOLVERS)):
+        for name, options in (("encoding", ENCODING_CHOICES), ("solver", SOLVERS)):
             if getattr(self, name) not in options:
                 raise InputError(f"Expected {name} as one of {', '.join(map(repr, options))}, got "
                                  f"{getattr(self, name)!r}")

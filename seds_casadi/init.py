@@ -69,7 +69,7 @@ def fit_em(X, Xd, n_components: int, attractor=None, random_state: int | None = 
                                        "converged": bool(gm.converged_)})
 
 
-def stabilize(gmm: GMM, attractor=None, margin: float = 0.0) -> GMM:
+def stabilize(gmm: GMM, attractor=None, margin: float = 0.0, headroom: float = 0.0) -> GMM:
     """Algorithm 1: turn an EM fit into a model that meets Theorem 1 with ``margin``.
 
     Keeps ``pi`` and ``mu_x``; replaces ``Sigma_x`` and ``Sigma_xd`` by the
@@ -87,6 +87,10 @@ def stabilize(gmm: GMM, attractor=None, margin: float = 0.0) -> GMM:
         Defaults to ``gmm.attractor``.
     margin : float
         Required ``-lambda_max(A_k + A_k^T)``, in the model's units (1/time).
+    headroom : float
+        Extra rate (1/time) for every floored ``A_ii``: ``-(A_k + A_k^T) - margin I`` is then
+        diagonal with entries ``>= headroom``, so its ``j``-th leading minor is
+        ``>= headroom^j`` (the solver's minor floor, :func:`seds_casadi.stability.start_headroom`).
 
     Returns
     -------
@@ -96,8 +100,9 @@ def stabilize(gmm: GMM, attractor=None, margin: float = 0.0) -> GMM:
     target = gmm.attractor if attractor is None else as_array("attractor", attractor, 1, f"({d},)")
     if target.shape != (d,):
         raise InputError(f"Expected attractor with shape ({d},), got {target.shape}")
-    if not (np.isfinite(margin) and margin >= 0):
-        raise InputError(f"Expected margin >= 0, got {margin!r}")
+    for name, value in (("margin", margin), ("headroom", headroom)):
+        if not (np.isfinite(value) and value >= 0):
+            raise InputError(f"Expected {name} >= 0, got {value!r}")
     K = gmm.n_components
     cov = gmm.covariances
     idx = np.arange(d)
@@ -108,7 +113,7 @@ def stabilize(gmm: GMM, attractor=None, margin: float = 0.0) -> GMM:
     d1 = np.maximum(d1, tiny)
     # A_ii = -d2/d1 and A + A^T = diag(-2 d2/d1): need 2 d2/d1 >= margin, with headroom
     # so that the guess is strictly feasible for the solver's minors.
-    rate_floor = max(0.5 * margin * 1.01, 1e-8)
+    rate_floor = max(0.5 * margin * 1.01, 0.5 * (margin + headroom), 1e-8)
     d2 = np.maximum(d2, rate_floor * d1)
     # PD of [[d1, -d2], [-d2, d3]]  <=>  d1 d3 > d2^2
     d3 = np.maximum(d3, 1.01 * d2**2 / d1 + tiny)

@@ -26,7 +26,7 @@ from .exceptions import InputError
 from .lagrangian import gauss_newton_hessian, likelihood_graph, stability_symbols, structured_hessian
 from .objectives import component_terms, constraint_bounds, sample_function
 from .parametrize import OBJECTIVES, Layout, ParameterVector, Scaling
-from .stability import ENCODINGS, METRICS
+from .stability import METRICS, resolve_encoding
 
 DEFAULT_MARGIN = 1e-3
 """Default stability margin ``m`` of ``Vdot <= -m V`` per component in user units (1/time);
@@ -302,7 +302,7 @@ class SEDSProblem:
 
 
 def build_problem(n_components: int, n_dims: int, n_samples: int, objective: str = "likelihood",
-                  margin: float = DEFAULT_MARGIN, encoding: str = "minors",
+                  margin: float = DEFAULT_MARGIN, encoding: str = "auto",
                   delta: float = DEFAULT_DELTA, cov_floor: float = DEFAULT_COV_FLOOR,
                   metric: str = "identity") -> SEDSProblem:
     """Write the SEDS NLP symbolically.
@@ -314,7 +314,7 @@ def build_problem(n_components: int, n_dims: int, n_samples: int, objective: str
     objective : {"likelihood", "mse", "direction"}
     margin : float
         ``Vdot <= -margin V`` required per component, user units (1/time), ``>= 0``.
-    encoding : {"minors", "cholesky"}
+    encoding : {"auto", "minors", "cholesky"}
         ``"minors"``: Sylvester's leading minors of ``-(P A_k + A_k^T P) - margin P`` as
         explicit constraints ``>= delta``; ``"cholesky"``: ``A_k`` stable by construction
         (:mod:`seds_casadi.stability`).
@@ -335,8 +335,7 @@ def build_problem(n_components: int, n_dims: int, n_samples: int, objective: str
     T = check_positive_int("n_samples", n_samples)
     if objective not in OBJECTIVES:
         raise InputError(f"Expected objective in {OBJECTIVES}, got {objective!r}")
-    if encoding not in ENCODINGS:
-        raise InputError(f"Expected encoding in {ENCODINGS}, got {encoding!r}")
+    encoding = resolve_encoding(encoding, d)
     for name, value, low_ok in (("margin", margin, True), ("delta", delta, False),
                                 ("cov_floor", cov_floor, False)):
         if not (np.isfinite(value) and (value >= 0 if low_ok else value > 0)):

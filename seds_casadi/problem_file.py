@@ -16,9 +16,9 @@ from typing import Any
 from ._io import read_utf8
 from .data import VELOCITY_METHODS
 from .exceptions import InputError, ProblemFileError
+from .stability import ENCODING_CHOICES
 
 OBJECTIVE_KINDS = ("em", "likelihood", "mse", "direction")
-ENCODINGS = ("minors", "cholesky")
 SOLVERS = ("ipopt", "ipopt-lbfgs", "sqp")
 LYAPUNOV_CHOICES = ("identity", "learned")
 LYAPUNOV_SOLVES = ("joint", "two-stage")
@@ -108,7 +108,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
     },
     "constraints": {
         "margin": Key(NUMBER, None, _nonneg),
-        "encoding": Key((str,), "minors", _one_of(ENCODINGS)),
+        "encoding": Key((str,), "auto", _one_of(ENCODING_CHOICES)),
         "lyapunov": Key((str, list), "identity", _lyapunov),
         "lyapunov_solve": Key((str,), "joint", _one_of(LYAPUNOV_SOLVES)),
     },

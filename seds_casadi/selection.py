@@ -112,9 +112,10 @@ def plan_metric(lyapunov, lyapunov_solve: str, X, Xd, attractor, seed: int = 0) 
 
 def initial_guess(em: GMM, X, Xd, attractor, margin: float, metric: np.ndarray | None,
                   headroom: float) -> GMM:
-    """Algorithm 1 for ``P = I``; otherwise its projection form with ``P`` and the headroom."""
+    """Algorithm 1 for ``P = I``; otherwise its projection form with ``P``; both leave the
+    solver's minors at least twice its floor by ``headroom`` (1/time)."""
     if metric is None:
-        return stabilize(em, attractor, margin=margin)
+        return stabilize(em, attractor, margin=margin, headroom=headroom)
     return project(em, X, Xd, attractor, margin=margin, metric=metric, headroom=headroom)
 
 
@@ -284,7 +285,7 @@ def run_tasks(function, tasks: list, n_jobs: int, bar: bool = False, what: str =
 
 def multistart(X, Xd, attractor, n_components: int, *, objective: str = "likelihood",
                n_starts: int = 1, seed: int = 0, margin: float = DEFAULT_MARGIN,
-               encoding: str = "minors", solver: str = "ipopt", solver_options: dict | None = None,
+               encoding: str = "auto", solver: str = "ipopt", solver_options: dict | None = None,
                reg_covar: float = DEFAULT_REG_COVAR, log=quiet,
                log_dir: Path | None = None, plan: MetricPlan | None = None,
                n_jobs: int = 1) -> FitOutcome:
@@ -404,7 +405,7 @@ def seds_bic(result: SolveResult, X, Xd) -> float:
 
 def fit_seds(X, Xd, attractor, *, n_components: int | None = None, k_range=None,
              objective: str = "likelihood", n_starts: int = 1, seed: int = 0,
-             margin: float = DEFAULT_MARGIN, encoding: str = "minors", solver: str = "ipopt",
+             margin: float = DEFAULT_MARGIN, encoding: str = "auto", solver: str = "ipopt",
              solver_options: dict | None = None, reg_covar: float = DEFAULT_REG_COVAR,
              log=quiet, log_dir: Path | None = None, lyapunov="identity",
              lyapunov_solve: str = "joint", n_jobs: int = 1) -> FitOutcome:

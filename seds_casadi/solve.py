@@ -36,7 +36,7 @@ from .parametrize import (
     theta_from_model,
 )
 from .problem import DEFAULT_DELTA, DEFAULT_MARGIN, SEDSProblem, build_problem
-from .stability import METRICS, rate_bounds
+from .stability import METRICS, rate_bounds, resolve_encoding
 from .verify import is_certified
 
 __all__ = ["DEFAULT_DELTA", "DEFAULT_MARGIN", "STATUS_TABLE", "SolveResult", "SolverWarning",
@@ -168,7 +168,7 @@ def _history(stats: dict) -> list[dict]:
 
 
 def solve(X, Xd, attractor, initial: GMM, *, objective: str = "likelihood",
-          margin: float = DEFAULT_MARGIN, encoding: str = "minors", solver: str = "ipopt",
+          margin: float = DEFAULT_MARGIN, encoding: str = "auto", solver: str = "ipopt",
           solver_options: dict | None = None, out_dir=None, strict: bool = False,
           problem: SEDSProblem | None = None, seed: int | None = None,
           metric: str = "identity", log=None) -> SolveResult:
@@ -185,7 +185,8 @@ def solve(X, Xd, attractor, initial: GMM, *, objective: str = "likelihood",
     objective : {"likelihood", "mse", "direction"}
     margin : float
         ``Vdot <= -margin V`` per component, user units (1/time).
-    encoding : {"minors", "cholesky"}
+    encoding : {"auto", "minors", "cholesky"}
+        ``"auto"``: :func:`~seds_casadi.stability.resolve_encoding` (minors up to 2-D).
     solver : {"ipopt", "ipopt-lbfgs", "sqp"}
     solver_options : dict, optional
         The solver's own options (see :meth:`SEDSProblem.solver`).
@@ -218,6 +219,7 @@ def solve(X, Xd, attractor, initial: GMM, *, objective: str = "likelihood",
         If ``strict`` and the status is not ``"optimal"``.
     """
     X, Xd, attractor, initial = _check_inputs(X, Xd, attractor, initial, margin, metric)
+    encoding = resolve_encoding(encoding, X.shape[1])
     t_build = time.perf_counter()
     problem = _matching_problem(problem, initial, X.shape[0], objective, encoding, margin, metric)
     built = problem.solver(solver, solver_options)

@@ -37,6 +37,8 @@ from ._linalg import (
 from .exceptions import InputError
 
 ENCODINGS = ("minors", "cholesky")
+ENCODING_CHOICES = ("auto", *ENCODINGS)
+"""What a user may ask for: ``"auto"`` (the default) is :func:`resolve_encoding`'s choice."""
 METRICS = ("identity", "fixed", "joint")
 """How ``P`` enters an NLP: ``"identity"`` (the paper's, no ``P`` in the graph), ``"fixed"``
 (an NLP parameter: given, or computed from the data first) or ``"joint"`` (decision variables)."""
@@ -251,6 +253,22 @@ def minors_constraints(A, P, margin, d: int) -> list:
         PA = P @ A
         M = -(PA + PA.T) - margin * P
     return leading_minors(M, d)
+
+
+def resolve_encoding(encoding: str, d: int) -> str:
+    """The encoding used for ``encoding`` in ``d`` dimensions.
+
+    ``"auto"`` is ``"minors"`` for ``d <= 2`` and ``"cholesky"`` for ``d >= 3``: the ``j``-th
+    minor is a polynomial of degree ``j`` in ``A_k``, and in 3-D and 4-D the minors encoding
+    ended at the iteration limit on many more fits than the Cholesky encoding
+    (docs/benchmarks.md, convergence matrix); in 2-D both converge and the minors encoding
+    is the paper's.
+    """
+    if encoding == "auto":
+        return "minors" if d <= 2 else "cholesky"
+    if encoding not in ENCODINGS:
+        raise InputError(f"Expected encoding in {ENCODING_CHOICES}, got {encoding!r}")
+    return encoding
 
 
 def encoded_size(encoding: str, d: int) -> int:

@@ -1,0 +1,157 @@
+"""The convergence matrix: how often the default settings end "optimal".
+
+Cases: the 30 LASA shapes (protocol P1) and the synthetic 3-D and 4-D curl-field problems
+(:func:`synthetic_problems`), at every ``K`` of ``--k``, for each objective, one EM seed, the
+package's default settings (``fit_seds`` at fixed ``K``).  A documented refusal (``K`` above
+the number of samples) counts as handled.  Every case that does not end "optimal" is listed
+with its status and the solver's own reason.  ``--encodings`` runs one column per encoding
+("auto" is the default: the encoding :func:`seds_casadi.stability.default_encoding` picks).
+
+Usage: python benchmarks/bench_convergence.py [--objectives likelihood mse] [--shapes Angle ...]
+       [--synthetic-only | --lasa-only] [--k 1 10] [--encodings auto minors cholesky]
+       [--n-jobs 2] [--render-only] [--no-write]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import time
+import warnings
+
+import numpy as np
+
+from _common import ROOT, header, table, write_section
+from seds_casadi.data import lasa_names, load_lasa, protocol_p1
+from seds_casadi.exceptions import InputError, SolverWarning
+from seds_casadi.selection import StartsFailed, fit_seds, run_tasks
+from seds_casadi.synthetic import synthetic_nonlinear
+
+RESULTS = ROOT / "benchmarks" / "results"
+SYNTHETIC_STARTS = {
+    3: [[2.0, 1.0, 0.5], [-1.5, 2.0, -1.0], [0.5, -2.0, 1.5], [1.0, 1.5, -2.0]],
+    4: [[2.0, 1.0, 0.5, -1.0], [-1.5, 2.0, -1.0, 0.5], [0.5, -2.0, 1.5, 1.0],
+        [1.0, 1.5, -2.0, -0.5]],
+}
+
+
+def synthetic_problems() -> dict:
+    """The named synthetic set: curl-field demos in 3-D and 4-D, clean and with noise."""
+    out = {}
+    for d, starts in SYNTHETIC_STARTS.items():
+        for noise in (0.0, 0.02):
+            out[f"synthetic_{d}d_noise{noise:g}"] = synthetic_nonlinear(
+                np.array(starts), dt=0.02, n_steps=100, noise=noise, random_state=1)
+    return out
+
+
+def one_case(args) -> dict:
+    name, demos, objective, K, encoding = args
+    t0 = time.perf_counter()
+    row = {"case": name, "objective": objective, "K": K, "encoding": encoding}
+    kwargs = {} if encoding == "auto" else {"encoding": encoding}
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            out = fit_seds(demos.X, demos.Xd, demos.target, n_components=K, objective=objective,
+                           **kwargs)
+    except InputError as exc:  # a documented refusal, e.g. K > n_samples
+        row.update(status="refused", reason=str(exc), wall_s=time.perf_counter() - t0)
+        return row
+    except StartsFailed as exc:
+        row.update(status="start_failed", reason=str(exc), wall_s=time.perf_counter() - t0)
+        return row
+    res = out.result
+    row.update(status=res.status, raw=res.raw_status, iters=int(res.iterations),
+               wall_s=time.perf_counter() - t0, certified=bool(out.certified),
+               encoding_used=res.info.get("encoding", encoding))
+    return row
+
+
+def cases(args) -> list:
+    problems = {}
+    if not args.synthetic_only:
+        for name in args.shapes or lasa_names():
+            problems[name] = protocol_p1(load_lasa(name))
+    if not args.lasa_only:
+        problems.update(synthetic_problems())
+    return [(name, demos, obj, K, enc) for obj in args.objectives for name, demos in problems.items()
+            for K in range(args.k[0], args.k[1] + 1) for enc in args.encodings]
+
+
+def render(rows: list) -> str:
+    parts = [header(), "",
+             "Default settings, one EM seed (0), fixed K. \"optimal\" is Ipopt's "
+             "Solve_Succeeded; \"refused\" is a documented refusal (K above the number of "
+             "samples); anything else is listed below with its cause.", ""]
+    groups = {}
+    for r in rows:
+        kind = "LASA (30 shapes)" if not r["case"].startswith("synthetic") else "synthetic 3-D/4-D"
+        groups.setdefault((r["objective"], kind, r["encoding"]), []).append(r)
+    summary_rows = []
+    for (obj, kind, enc), rs in sorted(groups.items()):
+        n_opt = sum(r["status"] == "optimal" for r in rs)
+        n_ref = sum(r["status"] == "refused" for r in rs)
+        ks = sorted({r["K"] for r in rs})
+        its = [r["iters"] for r in rs if "iters" in r]
+        times = [r["wall_s"] for r in rs if r["status"] != "refused"]
+        summary_rows.append([obj, kind, enc, f"{ks[0]}..{ks[-1]}", len(rs),
+                             f"{n_opt} ({100 * n_opt / max(len(rs) - n_ref, 1):.0f}%)", n_ref,
+                             len(rs) - n_opt - n_ref,
+                             f"{statistics.median(its):.0f}" if its else "-",
+                             f"{statistics.median(times):.2f}" if times else "-"])
+    parts.append(table(["objective", "cases", "encoding", "K", "n", "optimal", "refused",
+                        "other", "median iterations", "median time (s)"], summary_rows))
+    others = [r for r in rows if r["status"] not in ("optimal", "refused")]
+    parts += ["", f"Cases that did not end \"optimal\" ({len(others)}):", ""]
+    if others:
+        parts.append(table(["objective", "case", "K", "encoding", "status", "solver's reason",
+                            "iterations", "certified"],
+                           [[r["objective"], r["case"], r["K"], r["encoding"], r["status"],
+                             r.get("raw", r.get("reason", ""))[:80], r.get("iters", "-"),
+                             r.get("certified", "-")] for r in others]))
+    return "\n".join(parts)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--objectives", nargs="+", default=["likelihood", "mse"])
+    ap.add_argument("--shapes", nargs="+")
+    ap.add_argument("--synthetic-only", action="store_true")
+    ap.add_argument("--lasa-only", action="store_true")
+    ap.add_argument("--k", nargs=2, type=int, default=[1, 10])
+    ap.add_argument("--encodings", nargs="+", default=["auto"])
+    ap.add_argument("--n-jobs", type=int, default=1)
+    ap.add_argument("--tag", default="default", help="results file suffix and docs section")
+    ap.add_argument("--render-only", action="store_true")
+    ap.add_argument("--no-write", action="store_true")
+    args = ap.parse_args()
+    path = RESULTS / f"bench_convergence_{args.tag}.json"
+    if args.render_only:
+        rows = json.loads(path.read_text())
+    else:
+        todo = cases(args)
+        print(f"{len(todo)} cases", flush=True)
+        RESULTS.mkdir(parents=True, exist_ok=True)
+        rows = []
+        for start in range(0, len(todo), args.n_jobs):  # saved as it goes: a long run can be cut
+            rows += run_tasks(one_case, todo[start:start + args.n_jobs], args.n_jobs)
+            print(json.dumps({k: v for k, v in rows[-1].items() if k != "reason"}), flush=True)
+            path.write_text(json.dumps(rows, indent=1))
+    body = render(rows)
+    print(body)
+    if not args.no_write:
+        write_section(f"bench_convergence_{args.tag}",
+                      f"## Convergence matrix ({args.tag}; benchmarks/bench_convergence.py)\n\n"
+                      f"`python benchmarks/bench_convergence.py {' '.join(_argv())}`\n\n" + body)
+
+
+def _argv() -> list:
+    import sys
+
+    return [a for a in sys.argv[1:] if a not in ("--render-only", "--no-write")]
+
+
+if __name__ == "__main__":
+    main()
