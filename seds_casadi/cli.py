@@ -1,4 +1,4 @@
-"""Command line: ``seds-casadi solve | verify | batch | import | export | repair``; exit codes in
+"""Command line: ``seds-casadi solve | verify | batch | import | export | repair | simulate``; exit codes in
 :mod:`seds_casadi.errors`."""
 
 from __future__ import annotations
@@ -173,7 +173,42 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--scheduler", metavar="ADDRESS",
                    help="run on this dask.distributed scheduler (e.g. tcp://host:8786) instead")
     _add_deploy_commands(command)
+    _add_simulate_command(command, out_options)
     return parser
+
+
+def _speed(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"expected a finite number > 0, got {text!r}")
+    return value
+
+
+def _add_simulate_command(command, out_options) -> None:
+    """``simulate`` (:mod:`seds_casadi.simulate_command`)."""
+    from .simulate_command import cmd_simulate
+
+    p = command("simulate", "roll a model out as a controller would: moving target, pushes, "
+                "velocity limit; writes rollouts.csv, simulate.json, rollouts.png", cmd_simulate)
+    p.add_argument("model", help="model file (.json)")
+    p.add_argument("--start", type=float, nargs="+", action="append", metavar="X",
+                   help="a start (d numbers); repeat for more")
+    p.add_argument("--data", help=f"demos whose first points are starts too: {DATA_KINDS}")
+    p.add_argument("--push", action="append", metavar="T:DX,DY",
+                   help="the state jumps by (DX, DY, ..) at time T; repeatable")
+    p.add_argument("--target-path", metavar="FILE",
+                   help="moving target: CSV with the header t,x1,..,xd (linear in between, held "
+                        "after the last row); convergence is judged after it stops")
+    p.add_argument("--feed-forward", action="store_true",
+                   help="add the target's velocity to the command (no lag behind a moving target)")
+    p.add_argument("--max-speed", type=_speed, help="velocity limit (data units per time)")
+    p.add_argument("--time", type=_speed, help="time limit (default: automatic)")
+    p.add_argument("--method", choices=("euler", "solve_ivp"), default="euler",
+                   help="integrator (default euler)")
+    out_options(p, "output folder (rollouts.csv, simulate.json, rollouts.png)")
 
 
 def _add_deploy_commands(command) -> None:

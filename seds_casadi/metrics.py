@@ -1,4 +1,5 @@
-"""Accuracy measures: the paper's eq. 23, velocity RMSE, direction error, DTW, swept area."""
+"""Accuracy measures: the paper's eq. 23, velocity RMSE, direction error, DTW, swept area, and
+the distance to a fixed or moving target (final distance, tracking error, settling time)."""
 
 from __future__ import annotations
 
@@ -68,16 +69,71 @@ def direction_error(Xd_true, Xd_pred, eps: float = EQ23_EPS) -> float:
 
 
 def final_distance(trajectory, target) -> float:
-    """Distance from a rollout's last point to the target.
+    """Distance from a rollout's last point to the target's last position.
 
     Parameters
     ----------
     trajectory : array_like, shape (n_steps, n_dims)
-    target : array_like, shape (n_dims,)
+    target : array_like, shape (n_dims,), or (n_steps, n_dims)
+        A fixed target, or a moving target's path at the rollout's times
+        (``RolloutResult.targets[i]``).
     """
     traj = as_array("trajectory", trajectory, 2, "(n_steps, n_dims)")
-    target = as_array("target", target, 1, f"({traj.shape[1]},)")
-    return float(np.linalg.norm(traj[-1] - target))
+    return float(np.linalg.norm(traj[-1] - _target_path(target, traj)[-1]))
+
+
+def _target_path(target, traj: np.ndarray) -> np.ndarray:
+    """``target`` as one row per rollout step, shape (n_steps, n_dims)."""
+    d = traj.shape[1]
+    arr = np.asarray(target, float)
+    if arr.ndim == 1:
+        arr = as_array("target", arr, 1, f"({d},)")
+        if arr.shape != (d,):
+            raise InputError(f"Expected target with shape ({d},), got {arr.shape}")
+        return np.broadcast_to(arr, traj.shape)
+    arr = as_array("target", arr, 2, f"({traj.shape[0]}, {d})")
+    if arr.shape != traj.shape:
+        raise InputError(f"Expected a target path with shape {traj.shape} like the trajectory, "
+                         f"got {arr.shape}")
+    return arr
+
+
+def tracking_error(trajectory, target) -> np.ndarray:
+    """``|xi(t) - xi*(t)|`` at every step, shape (n_steps,), for a fixed or moving target.
+
+    Parameters
+    ----------
+    trajectory : array_like, shape (n_steps, n_dims)
+    target : array_like, shape (n_dims,) or (n_steps, n_dims)
+    """
+    traj = as_array("trajectory", trajectory, 2, "(n_steps, n_dims)")
+    return np.linalg.norm(traj - _target_path(target, traj), axis=1)
+
+
+def settling_time(times, trajectory, target, tol: float, after: float = 0.0) -> float:
+    """First time ``>= after`` from which the rollout stays within ``tol`` of the target.
+
+    ``after`` is when the target stopped moving (``RolloutResult.settle_time``): a rollout
+    that passes a moving target on the way has not reached it.  ``inf`` if it never settles.
+
+    Parameters
+    ----------
+    times : array_like, shape (n_steps,)
+    trajectory : array_like, shape (n_steps, n_dims)
+    target : array_like, shape (n_dims,) or (n_steps, n_dims)
+    tol : float
+    after : float
+    """
+    t = as_array("times", times, 1, "(n_steps,)")
+    err = tracking_error(trajectory, target)
+    if t.shape[0] != err.shape[0]:
+        raise InputError(f"Expected times with shape ({err.shape[0]},) like the trajectory, got "
+                         f"{t.shape}")
+    outside = np.flatnonzero((err > tol) | (t < after))
+    if outside.size == 0:
+        return float(t[0])
+    last = outside[-1]
+    return float(t[last + 1]) if last + 1 < t.size else float("inf")
 
 
 def _curves(rollout, demo) -> tuple[np.ndarray, np.ndarray]:

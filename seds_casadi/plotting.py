@@ -1,8 +1,9 @@
 """Figures for verification reports: streamlines, demos and rollouts, Vdot sign maps, eigenvalues.
 
 Library code never calls ``plt.show``; figures are created with the object API on
-the Agg canvas and returned to the caller.  For ``d > 2`` the plots show the slice
-through the attractor in the first two coordinates.
+the Agg canvas and returned to the caller.  For ``d = 3`` the figures show the paths on 3-D
+axes and the three pairwise projections, each over the field's slice through the attractor
+in that pair of coordinates; for ``d > 3`` the slice in the first two coordinates.
 """
 
 from __future__ import annotations
@@ -15,20 +16,24 @@ from .exceptions import InputError
 from .simulate import as_field
 from .stability import lyapunov_rate, lyapunov_value
 
+PAIRS_3D = ((0, 1), (0, 2), (1, 2))
+"""The three pairwise projections of a 3-D figure."""
 
-def _planar(field, attractor, d: int):
-    """``g(P: (n, 2)) -> (n, 2)``: the field on the slice through ``attractor`` (first 2 axes)."""
+
+def _planar(field, attractor, d: int, axes=(0, 1)):
+    """``g(P: (n, 2)) -> (n, 2)``: the field on the slice through ``attractor`` in ``axes``."""
     f = as_field(field)
-    if d == 2:
+    if d == 2 and tuple(axes) == (0, 1):
         return f
     if d < 2:
         raise InputError(f"Expected a field with n_dims >= 2 for a planar plot, got {d}")
+    i, j = axes
     base = np.asarray(attractor, float)
 
     def g(P):
         X = np.tile(base, (P.shape[0], 1))
-        X[:, :2] = P
-        return np.asarray(f(X))[:, :2]
+        X[:, i], X[:, j] = P[:, 0], P[:, 1]
+        return np.asarray(f(X))[:, [i, j]]
 
     return g
 
@@ -60,7 +65,7 @@ def plot_lyapunov_levels(ax, attractor, extent, P=None, n_levels: int = 6, n_gri
 
 
 def plot_streamlines(ax, field, extent, demos=None, rollouts=None, attractor=None,
-                     n_grid: int = 80, density: float = 1.2):
+                     n_grid: int = 80, density: float = 1.2, axes=(0, 1)):
     """Streamlines of ``field`` with optional demos (black) and rollouts (red) on ``ax``.
 
     Parameters
@@ -72,11 +77,15 @@ def plot_streamlines(ax, field, extent, demos=None, rollouts=None, attractor=Non
     rollouts : RolloutResult or list of ndarray (n_steps, d), optional
     attractor : array_like, shape (d,), optional
         Marked with a star; needed for ``d > 2`` (slice point).
+    axes : (int, int)
+        The coordinates shown: the field on the slice through the attractor, the demos and
+        rollouts projected.
     """
     extent = _check_extent(extent)
     d = getattr(field, "n_dims", None) or (len(attractor) if attractor is not None else 2)
     att = np.zeros(d) if attractor is None else np.asarray(attractor, float)
-    g = _planar(field, att, d)
+    g = _planar(field, att, d, axes)
+    a, b = axes
     gx, gy, P = _grid(extent, n_grid)
     with np.errstate(all="ignore"):
         V = np.asarray(g(P), float)
@@ -87,25 +96,25 @@ def plot_streamlines(ax, field, extent, demos=None, rollouts=None, attractor=Non
     ax.streamplot(gx, gy, U, W, color="0.55", density=density, linewidth=0.7, arrowsize=0.8)
     if demos is not None:
         for i, demo in enumerate(demos.demos):
-            ax.plot(demo.positions[:, 0], demo.positions[:, 1], "k-", lw=1.6,
+            ax.plot(demo.positions[:, a], demo.positions[:, b], "k-", lw=1.6,
                     label="demos" if i == 0 else None)
     if rollouts is not None:
         paths = getattr(rollouts, "trajectories", rollouts)
         for i, path in enumerate(paths):
             path = np.asarray(path)
-            ax.plot(path[:, 0], path[:, 1], "-", color="tab:red", lw=1.0, alpha=0.8,
+            ax.plot(path[:, a], path[:, b], "-", color="tab:red", lw=1.0, alpha=0.8,
                     label="rollouts" if i == 0 else None)
-            ax.plot(path[0, 0], path[0, 1], "o", color="tab:red", ms=2.5)
-    ax.plot(att[0], att[1], "*", color="gold", mec="k", ms=13, zorder=5, label="attractor")
+            ax.plot(path[0, a], path[0, b], "o", color="tab:red", ms=2.5)
+    ax.plot(att[a], att[b], "*", color="gold", mec="k", ms=13, zorder=5, label="attractor")
     ax.set_xlim(extent[0], extent[1])
     ax.set_ylim(extent[2], extent[3])
     ax.set_aspect("equal", adjustable="box")
-    ax.set_xlabel(r"$\xi_1$")
-    ax.set_ylabel(r"$\xi_2$")
+    ax.set_xlabel(rf"$\xi_{a + 1}$")
+    ax.set_ylabel(rf"$\xi_{b + 1}$")
     return ax
 
 
-def plot_vdot_sign(ax, field, attractor, extent, n_grid: int = 200, P=None):
+def plot_vdot_sign(ax, field, attractor, extent, n_grid: int = 200, P=None, axes=(0, 1)):
     """Sign of ``Vdot = 2 (xi - xi*)^T P f(xi)`` on a grid: red where positive, blue where negative.
 
     Parameters
@@ -115,37 +124,46 @@ def plot_vdot_sign(ax, field, attractor, extent, n_grid: int = 200, P=None):
     attractor : array_like, shape (d,)
     extent : (xmin, xmax, ymin, ymax)
     P : array_like, shape (d, d), optional
-        The Lyapunov metric (identity if None); its first two coordinates on the slice.
+        The Lyapunov metric (identity if None); its ``axes`` block on the slice.
+    axes : (int, int)
+        The slice through the attractor in these coordinates.
     """
     extent = _check_extent(extent)
     att = np.asarray(attractor, float)
-    g = _planar(field, att, att.shape[0])
+    g = _planar(field, att, att.shape[0], axes)
+    a, b = axes
     gx, gy, G = _grid(extent, n_grid)
     with np.errstate(all="ignore"):
         F = np.asarray(g(G), float)
-        Pp = None if P is None else np.asarray(P, float)[:2, :2]
-        vdot = lyapunov_rate(G - att[:2], F, Pp).reshape(gx.shape)
+        Pp = None if P is None else np.asarray(P, float)[np.ix_([a, b], [a, b])]
+        vdot = lyapunov_rate(G - att[[a, b]], F, Pp).reshape(gx.shape)
     sign = np.where(np.isfinite(vdot), np.sign(vdot), np.nan)
     cmap = ListedColormap(["#4477aa", "#f7f7f7", "#cc3311"])
     ax.imshow(sign, origin="lower", extent=extent, cmap=cmap, vmin=-1.5, vmax=1.5,
               interpolation="nearest", aspect="equal")
-    ax.plot(att[0], att[1], "*", color="gold", mec="k", ms=13)
+    ax.plot(att[a], att[b], "*", color="gold", mec="k", ms=13)
     frac = float(np.mean(vdot > 0))
     ax.set_title(f"sign of Vdot (red > 0: {100 * frac:.1f}% of grid)", fontsize=9)
-    ax.set_xlabel(r"$\xi_1$")
-    ax.set_ylabel(r"$\xi_2$")
+    ax.set_xlabel(rf"$\xi_{a + 1}$")
+    ax.set_ylabel(rf"$\xi_{b + 1}$")
     return ax
 
 
-def extent_of(verification, which: str = "box") -> tuple[float, float, float, float]:
+def extent_of(verification, which: str = "box", axes=(0, 1)) -> tuple[float, float, float, float]:
     """Planar plot extent from a VerificationReport: ``"box"`` (sample box) or ``"data"``."""
     lo = np.asarray(verification.extent[f"{which}_lo"], float)
     hi = np.asarray(verification.extent[f"{which}_hi"], float)
-    return float(lo[0]), float(hi[0]), float(lo[1]), float(hi[1])
+    a, b = axes
+    return float(lo[a]), float(hi[a]), float(lo[b]), float(hi[b])
 
 
 def figure_overview(field, verification, demos=None) -> Figure:
-    """Two panels: streamlines with demos and rollouts, and the Vdot sign map (sample box)."""
+    """Two panels: streamlines with demos and rollouts, and the Vdot sign map (sample box).
+
+    For ``d = 3``: :func:`figure_overview_3d` instead.
+    """
+    if int(np.asarray(verification.attractor).shape[0]) == 3:
+        return figure_overview_3d(field, verification, demos)
     fig = Figure(figsize=(11, 5), layout="constrained")
     ax1, ax2 = fig.subplots(1, 2)
     ext = extent_of(verification, "box")
@@ -209,3 +227,134 @@ def figure_counterexample(model, extent=(-4.0, 4.0, -4.0, 4.0), rollouts=None) -
     axes[2].set_ylim(extent[2], extent[3])
     axes[2].legend(loc="lower right", fontsize=8)
     return fig
+
+
+# ----------------------------------------------------------------------------- 3-D
+def _paths(rollouts) -> list:
+    return [np.asarray(p) for p in getattr(rollouts, "trajectories", rollouts or [])]
+
+
+def plot_paths_3d(ax, demos=None, rollouts=None, attractor=None, target_paths=None):
+    """Demos (black), rollouts (red), target paths (green) and the attractor on 3-D axes.
+
+    Parameters
+    ----------
+    ax : matplotlib Axes3D (``projection="3d"``)
+    demos : Demos, optional
+    rollouts : RolloutResult or list of ndarray (n_steps, 3), optional
+    attractor : array_like, shape (3,), optional
+    target_paths : list of ndarray (n_steps, 3), optional
+    """
+    if demos is not None:
+        for i, demo in enumerate(demos.demos):
+            x = demo.positions
+            ax.plot(x[:, 0], x[:, 1], x[:, 2], "k-", lw=1.4, label="demos" if i == 0 else None)
+    for i, path in enumerate(_paths(rollouts)):
+        ax.plot(path[:, 0], path[:, 1], path[:, 2], "-", color="tab:red", lw=1.0, alpha=0.8,
+                label="rollouts" if i == 0 else None)
+        ax.plot([path[0, 0]], [path[0, 1]], [path[0, 2]], "o", color="tab:red", ms=2.5)
+    for i, path in enumerate(target_paths or []):
+        ax.plot(path[:, 0], path[:, 1], path[:, 2], "--", color="tab:green", lw=1.4,
+                label="target path" if i == 0 else None)
+    if attractor is not None:
+        att = np.asarray(attractor, float)
+        ax.plot([att[0]], [att[1]], [att[2]], "*", color="gold", mec="k", ms=13,
+                label="attractor")
+    ax.set_xlabel(r"$\xi_1$")
+    ax.set_ylabel(r"$\xi_2$")
+    ax.set_zlabel(r"$\xi_3$")
+    return ax
+
+
+def figure_overview_3d(field, verification, demos=None) -> Figure:
+    """``d = 3``: the paths on 3-D axes and in the three pairwise projections (over the
+    field's streamlines on the slice through ``xi*``), then the Vdot sign on those slices."""
+    fig = Figure(figsize=(13, 8.5), layout="constrained")
+    grid = fig.add_gridspec(2, 4)
+    rr = verification.rollout_result
+    ax3 = fig.add_subplot(grid[0, 0], projection="3d")
+    plot_paths_3d(ax3, demos, rr, verification.attractor)
+    ax3.set_title("demos (black), rollouts (red)", fontsize=9)
+    ax3.legend(loc="upper left", fontsize=7)
+    for col, pair in enumerate(PAIRS_3D, start=1):
+        ax = fig.add_subplot(grid[0, col])
+        ext = extent_of(verification, "box", pair)
+        plot_streamlines(ax, field, ext, demos=demos, rollouts=rr,
+                         attractor=verification.attractor, axes=pair, n_grid=50, density=0.9)
+        ax.set_title(f"(xi{pair[0] + 1}, xi{pair[1] + 1}): paths projected,\nstreamlines of "
+                     "the slice through xi*", fontsize=8)
+        ax_v = fig.add_subplot(grid[1, col])
+        plot_vdot_sign(ax_v, field, verification.attractor, ext, n_grid=120,
+                       P=verification.lyapunov, axes=pair)
+    ax_text = fig.add_subplot(grid[1, 0])
+    ax_text.axis("off")
+    ax_text.text(0.0, 0.9, "Bottom row: sign of Vdot on the three\ncoordinate planes through xi*\n"
+                 "(red > 0: not certified by V there).", fontsize=9, va="top")
+    return fig
+
+
+def figure_rollouts(field, result, demos=None, extent=None, attractor=None) -> Figure:
+    """Rollouts of :func:`seds_casadi.simulate.rollout` with their target paths and pushes.
+
+    ``d = 2``: streamlines of ``field`` (at its own attractor) on one panel; ``d = 3``: 3-D axes
+    and the three pairwise projections; ``d > 3``: the first two coordinates.  A panel below
+    shows the distance to the target over time, with the settle time marked.
+    """
+    paths = _paths(result)
+    d = paths[0].shape[1]
+    targets = result.targets or []
+    att = np.asarray(attractor if attractor is not None else result.final_targets[0], float)
+    pairs = PAIRS_3D if d == 3 else ((0, 1),)
+    fig = Figure(figsize=(4.6 * (len(pairs) + (d == 3)) if d == 3 else 7.5, 8.2),
+                 layout="constrained")
+    grid = fig.add_gridspec(2, len(pairs) + (d == 3), height_ratios=(2.2, 1))
+    if d == 3:
+        ax3 = fig.add_subplot(grid[0, 0], projection="3d")
+        plot_paths_3d(ax3, demos, paths, att, [np.asarray(t) for t in targets])
+        ax3.legend(loc="upper left", fontsize=7)
+    for col, pair in enumerate(pairs, start=int(d == 3)):
+        ax = fig.add_subplot(grid[0, col])
+        ext = extent if extent is not None else _extent_around(paths, targets, pair)
+        plot_streamlines(ax, field, ext, demos=demos, rollouts=paths, attractor=att, axes=pair,
+                         n_grid=60, density=1.0)
+        for i, tg in enumerate(targets):
+            tg = np.asarray(tg)
+            ax.plot(tg[:, pair[0]], tg[:, pair[1]], "--", color="tab:green", lw=1.6,
+                    label="target path" if i == 0 else None)
+        _mark_pushes(ax, result, pair)
+        if targets:
+            end = np.asarray(targets[0])[-1]
+            ax.plot(end[pair[0]], end[pair[1]], "*", color="tab:green", mec="k", ms=11,
+                    label="target's final position")
+        ax.legend(loc="lower right", fontsize=7)
+    ax_d = fig.add_subplot(grid[1, :])
+    for i, (path, t) in enumerate(zip(paths, result.times, strict=True)):
+        tg = np.asarray(targets[i]) if targets else att
+        ax_d.semilogy(t, np.maximum(np.linalg.norm(path - tg, axis=1), 1e-12), lw=1.0)
+    ax_d.axhline(result.tol, color="k", lw=0.8, ls=":", label="tol")
+    if result.settle_time > 0:
+        ax_d.axvline(result.settle_time, color="tab:green", lw=0.8, ls="--", label="settle time")
+    ax_d.set_xlabel("t")
+    ax_d.set_ylabel("|xi - xi*(t)|")
+    ax_d.legend(fontsize=7)
+    return fig
+
+
+def _extent_around(paths, targets, pair, pad: float = 0.1) -> tuple[float, float, float, float]:
+    pts = np.vstack([p[:, list(pair)] for p in paths] + [np.asarray(t)[:, list(pair)]
+                                                       for t in targets])
+    pts = pts[np.all(np.isfinite(pts), axis=1)]
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    span = np.maximum(hi - lo, 1e-9 + 1e-6 * np.abs(hi).max())
+    lo, hi = lo - pad * span, hi + pad * span
+    return float(lo[0]), float(hi[0]), float(lo[1]), float(hi[1])
+
+
+def _mark_pushes(ax, result, pair) -> None:
+    """An arrow per push on every rollout, from the state before the jump to the one after."""
+    for path, t in zip(_paths(result), result.times, strict=True):
+        same = np.flatnonzero(np.diff(np.asarray(t)) == 0)
+        for j in same:
+            a, b = path[j][list(pair)], path[j + 1][list(pair)]
+            ax.annotate("", xy=b, xytext=a, arrowprops={"arrowstyle": "->", "color": "tab:purple",
+                                                        "lw": 1.4})

@@ -221,6 +221,17 @@ def render_html(v: VerificationReport, title: str, figures: dict,
     return "\n".join(parts)
 
 
+OVERVIEW_CAPTIONS = {
+    2: "Streamlines with demos and rollouts; sign of Vdot on the sample box",
+    3: ("Demos and rollouts on 3-D axes and in the three pairwise projections (over the "
+        "streamlines of the slice through xi* in that pair of coordinates); below, the sign of "
+        "Vdot on those three slices"),
+    0: ("Streamlines with demos and rollouts; sign of Vdot on the sample box (slice through xi* "
+        "in the first two coordinates)"),
+}
+"""The overview figure's caption by ``d`` (``0``: any other ``d``)."""
+
+
 def write_report(out_dir, model_or_field, verification: VerificationReport, demos=None,
                  title: str | None = None, training: dict | None = None,
                  accuracy: dict | None = None, error: dict | None = None) -> dict[str, Path]:
@@ -270,8 +281,7 @@ def write_report(out_dir, model_or_field, verification: VerificationReport, demo
     if d >= 2:
         from .plotting import figure_eigenvalues, figure_overview
 
-        figures["Streamlines with demos and rollouts; sign of Vdot on the sample box"
-                + (" (slice through xi* in the first two coordinates)" if d > 2 else "")] = \
+        figures[OVERVIEW_CAPTIONS.get(d, OVERVIEW_CAPTIONS[0])] = \
             _png(figure_overview(model_or_field, verification, demos))
         if verification.components:
             figures["Per-component eigenvalues of A_k and lambda_max(A_k + A_k^T)"] = \

@@ -6,9 +6,11 @@ of time.  Two integrators: explicit Euler, vectorised across starts (the
 reference), and ``scipy.integrate.solve_ivp`` per start (``BDF`` by default,
 implicit, for stiff models).
 
-Hooks for later work: ``attractor`` may be a callable ``t -> (d,)`` (a moving
-target; the field is translated with it) and ``perturbation`` a callable
-``(t, X) -> (n, d)`` added to the velocity.
+What a controller meets on the way (:mod:`seds_casadi.motion`): a moving target (a callable
+``t -> (d,)`` or a sampled :class:`~seds_casadi.motion.TargetPath`; the field is translated with
+it), pushes (state jumps at given times), an additive velocity disturbance
+(``perturbation``), a velocity limit (``max_speed``) and stopping rules (``stop``,
+``settle_time``).
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ import numpy as np
 from ._checks import as_array
 from .exceptions import InputError
 from .model import GMM
+from .motion import Target, as_pushes, as_target, limit_speed
 
 DEFAULT_TOL_REL = 1e-3  # convergence radius, relative to the largest start distance
 DEFAULT_DIVERGENCE_FACTOR = 1e3  # diverged once |xi - xi*| > factor * largest start distance
@@ -88,6 +91,7 @@ class RolloutResult:
     Attributes
     ----------
     trajectories : list of ndarray, each (n_steps_i, n_dims)
+        A push shows as two rows at the same time, before and after the jump.
     times : list of ndarray, each (n_steps_i,)
     converged, diverged : ndarray of bool, shape (n_starts,)
         Neither flag set means the rollout ran out of time (stalled or slow).
@@ -95,6 +99,15 @@ class RolloutResult:
         ``|xi_end - xi*(t_end)|`` (inf if the state became non-finite).
     tol, dt, max_time, divergence_radius : float
         The settings actually used.
+    method : str
+    targets : list of ndarray, each (n_steps_i, n_dims), optional
+        The target at every recorded time of each rollout (its path, for a moving target).
+    settle_time : float
+        Convergence was judged only after this time: when the target stopped moving and
+        the last push was over.
+    pushes : tuple of Push
+    max_speed : float or None
+        The velocity limit, if any.
     """
 
     trajectories: list
@@ -107,6 +120,10 @@ class RolloutResult:
     max_time: float
     divergence_radius: float
     method: str
+    targets: list | None = None
+    settle_time: float = 0.0
+    pushes: tuple = ()
+    max_speed: float | None = None
 
     @property
     def end_points(self) -> np.ndarray:
@@ -118,15 +135,12 @@ class RolloutResult:
         """Rollouts that neither converged nor diverged, shape (n_starts,)."""
         return ~(self.converged | self.diverged)
 
-
-def _target_fn(attractor, d: int):
-    if callable(attractor):
-        x0 = as_array("attractor(0)", attractor(0.0), 1, f"({d},)")
-        return (lambda t: np.asarray(attractor(t), float)), x0
-    x = as_array("attractor", attractor, 1, f"({d},)")
-    if x.shape != (d,):
-        raise InputError(f"Expected attractor with shape ({d},), got {x.shape}")
-    return (lambda t: x), x
+    @property
+    def final_targets(self) -> np.ndarray:
+        """The target at the end of every rollout, shape (n_starts, n_dims)."""
+        if self.targets is None:
+            raise InputError("This RolloutResult has no target path")
+        return np.stack([tg[-1] for tg in self.targets])
 
 
 def auto_settings(field, starts: np.ndarray, attractor: np.ndarray) -> tuple[float, float]:
@@ -155,10 +169,34 @@ def auto_settings(field, starts: np.ndarray, attractor: np.ndarray) -> tuple[flo
     return dt, max_time
 
 
+STOP_RULES = ("arrival", "horizon")
+"""``"arrival"``: a rollout stops once it is within ``tol`` of the target after the settle
+time; ``"horizon"``: every rollout runs to ``max_time`` (a controller that keeps running) and
+is judged at its end."""
+
+
+@dataclass(frozen=True)
+class _Plan:
+    """One rollout batch's settings, as the integrators use them."""
+
+    velocity: Callable
+    target: Target
+    dt: float
+    max_time: float
+    tol: float
+    radius: float
+    settle: float
+    pushes: tuple
+    stop: str
+    max_speed: float | None
+
+
 def rollout(field, starts, *, attractor, dt: float | None = None, max_time: float | None = None,
             tol: float | None = None, method: str = "euler", ivp_method: str = "BDF",
             divergence_factor: float = DEFAULT_DIVERGENCE_FACTOR, perturbation=None,
-            record_every: int = 1) -> RolloutResult:
+            record_every: int = 1, pushes=(), max_speed: float | None = None,
+            feed_forward: bool = False, settle_time: float | None = None,
+            stop: str = "arrival") -> RolloutResult:
     """Integrate ``xidot = f(xi)`` from every start until converged, diverged or out of time.
 
     Parameters
@@ -166,10 +204,16 @@ def rollout(field, starts, *, attractor, dt: float | None = None, max_time: floa
     field : GMM or callable
         ``f(X: (n, d)) -> (n, d)``; a GMM is evaluated through :class:`GMRField`.
     starts : array_like, shape (n_starts, n_dims)
-    attractor : array_like, shape (n_dims,), or callable ``t -> (n_dims,)``
-        The target; if callable, the field is translated with it (moving target).
+    attractor : array_like (n_dims,), callable ``t -> (n_dims,)``, or TargetPath
+        The target.  A moving one (callable or :class:`~seds_casadi.motion.TargetPath`)
+        translates the field with it: ``f(xi - xi*(t) + xi*_0)``, where ``xi*_0`` is the
+        field's own attractor (a GMM's; ``xi*(0)`` for a plain callable).  Without
+        ``feed_forward`` the translated field only sees where the target is, not where it
+        goes: it lags a target that keeps moving (by about speed / rate), so convergence is
+        judged only after the target stops (``settle_time``).
     dt, max_time : float, optional
-        Euler step and time limit; automatic (:func:`auto_settings`) when ``None``.
+        Euler step and time limit; automatic (:func:`auto_settings`, plus the settle time
+        and, with ``max_speed``, the time to cover the start distance at that speed).
         ``solve_ivp`` chooses its own steps and uses ``dt`` only as ``max_step``.
     tol : float, optional
         Convergence radius; default ``DEFAULT_TOL_REL`` times the largest start distance.
@@ -179,9 +223,22 @@ def rollout(field, starts, *, attractor, dt: float | None = None, max_time: floa
     divergence_factor : float
         Diverged when ``|xi - xi*|`` exceeds this times the largest start distance.
     perturbation : callable, optional
-        ``(t, X: (n, d)) -> (n, d)`` added to the velocity.
+        ``(t, X: (n, d)) -> (n, d)``: an additive velocity disturbance (not limited by
+        ``max_speed``: it is not the controller's command).
     record_every : int
         Keep every ``record_every``-th Euler state (the last state is always kept).
+    pushes : sequence of Push or (time, jump (n_dims,)) pairs
+        The state jumps by ``jump`` at ``time``.
+    max_speed : float, optional
+        Velocity limit: a commanded velocity longer than this is scaled down to it.
+    feed_forward : bool
+        Add the target's own velocity ``d xi*/dt`` to the command (removes the lag of a
+        steadily moving target).
+    settle_time : float, optional
+        Convergence is not judged before ``max(settle_time, target stop time, last push)``.
+        A callable target cannot say when it stops: pass its stop time here.
+    stop : {"arrival", "horizon"}
+        Stopping rule (:data:`STOP_RULES`).
 
     Returns
     -------
@@ -189,45 +246,94 @@ def rollout(field, starts, *, attractor, dt: float | None = None, max_time: floa
     """
     f = as_field(field)
     starts = as_array("starts", starts, 2, "(n_starts, n_dims)")
-    n, d = starts.shape
-    if n == 0:
+    if starts.shape[0] == 0:
         raise InputError("Expected at least one start, got starts with shape (0, d)")
-    target, x0 = _target_fn(attractor, d)
+    plan = _make_plan(f, starts, attractor, dt, max_time, tol, divergence_factor, perturbation,
+                      pushes, max_speed, feed_forward, settle_time, stop, method)
+    if method == "euler":
+        return _euler(plan, starts, max(int(record_every), 1))
+    return _ivp(plan, starts, ivp_method)
+
+
+def _check_settings(dt, max_time, tol, divergence_factor, max_speed, settle_time, stop, method):
     if method not in ("euler", "solve_ivp"):
         raise InputError(f"Expected method 'euler' or 'solve_ivp', got {method!r}")
-    for name, value in (("dt", dt), ("max_time", max_time), ("tol", tol)):
+    if stop not in STOP_RULES:
+        raise InputError(f"Expected stop in {STOP_RULES}, got {stop!r}")
+    for name, value in (("dt", dt), ("max_time", max_time), ("tol", tol), ("max_speed", max_speed)):
         if value is not None and not (np.isfinite(value) and value > 0):
             raise InputError(f"Expected {name} > 0, got {value!r}")
+    if settle_time is not None and not (np.isfinite(settle_time) and settle_time >= 0):
+        raise InputError(f"Expected settle_time >= 0, got {settle_time!r}")
     if not (np.isfinite(divergence_factor) and divergence_factor > 1):
         raise InputError(f"Expected divergence_factor > 1, got {divergence_factor!r}")
-    scale = max(float(np.max(np.linalg.norm(starts - x0, axis=1))), np.finfo(float).tiny)
+
+
+def _make_plan(f, starts, attractor, dt, max_time, tol, divergence_factor, perturbation, pushes,
+               max_speed, feed_forward, settle_time, stop, method) -> _Plan:
+    """Validate the settings, fill in the automatic ones and build the velocity function."""
+    _check_settings(dt, max_time, tol, divergence_factor, max_speed, settle_time, stop, method)
+    d = starts.shape[1]
+    target = as_target(attractor, d, settle_time)
+    pushes = as_pushes(pushes, d)
+    settle = max([target.stop_time, *(p.time for p in pushes)])
+    own = getattr(f, "attractor", None)
+    ref = target.start if own is None or not target.moving else np.asarray(own, float)
+    scale = max(float(np.max(np.linalg.norm(starts - target.start, axis=1))),
+                float(np.max(np.linalg.norm(starts - target.position(settle), axis=1))),
+                np.finfo(float).tiny)
     if dt is None or max_time is None:
-        auto_dt, auto_T = auto_settings(f, starts, x0)
+        auto_dt, auto_T = auto_settings(f, starts - (target.start - ref), ref)
+        if max_speed is not None:
+            auto_T += scale / max_speed
         dt = auto_dt if dt is None else dt
-        max_time = auto_T if max_time is None else max_time
+        max_time = settle + auto_T if max_time is None else max_time
     tol = DEFAULT_TOL_REL * scale if tol is None else float(tol)
-    radius = divergence_factor * max(scale, tol)
 
     def velocity(t: float, X: np.ndarray) -> np.ndarray:
-        shift = target(t) - x0
-        V = np.asarray(f(X - shift), dtype=float)
+        V = np.asarray(f(X - (target.position(t) - ref)), dtype=float)
+        if feed_forward:
+            V = V + target.velocity(t)
+        V = limit_speed(V, max_speed)
         if perturbation is not None:
             V = V + np.asarray(perturbation(t, X), dtype=float)
         return V
 
-    if method == "euler":
-        return _euler(velocity, starts, target, dt, max_time, tol, radius, max(int(record_every), 1))
-    return _ivp(velocity, starts, target, dt, max_time, tol, radius, ivp_method)
+    return _Plan(velocity, target, float(dt), float(max_time), tol,
+                 divergence_factor * max(scale, tol), settle, pushes, stop, max_speed)
 
 
-def _euler(velocity, starts, target, dt, max_time, tol, radius, every) -> RolloutResult:
+def _target_rows(target: Target, times) -> np.ndarray:
+    """The target at ``times`` (m,), shape (m, d); a read-only broadcast when it is fixed."""
+    times = np.asarray(times, float)
+    if not target.moving:
+        return np.broadcast_to(target.start, (times.size, target.start.size))
+    return np.stack([target.position(t) for t in times]) if times.size else \
+        np.empty((0, target.start.size))
+
+
+def _result(plan: _Plan, paths, times, converged, diverged, dist, method) -> RolloutResult:
+    targets = [_target_rows(plan.target, t) for t in times]
+    return RolloutResult(paths, times, converged, diverged, dist, plan.tol, plan.dt,
+                         plan.max_time, plan.radius, method, targets, plan.settle, plan.pushes,
+                         plan.max_speed)
+
+
+def _euler(plan: _Plan, starts, every) -> RolloutResult:
     n, d = starts.shape
-    n_steps = int(math.ceil(max_time / dt))
+    dt, target, tol = plan.dt, plan.target.position, plan.tol
+    n_steps = int(math.ceil(plan.max_time / dt))
+    jumps = {}
+    for p in plan.pushes:  # a push acts at the start of the step from round(time / dt)
+        k = int(round(p.time / dt))
+        jumps[k] = jumps.get(k, 0.0) + p.jump
+    settle_step = max([int(math.ceil(plan.settle / dt - 1e-9)), *jumps])
+    arrival = plan.stop == "arrival"
     X = starts.copy()
-    converged = np.linalg.norm(starts - target(0.0), axis=1) <= tol
+    dist = np.linalg.norm(starts - target(0.0), axis=1)
+    converged = (dist <= tol) & arrival & (settle_step <= 0) & (not jumps)
     diverged = np.zeros(n, dtype=bool)
     active = ~converged
-    dist = np.linalg.norm(starts - target(0.0), axis=1)
     # Stopped states stay frozen in X, so one (n, d) snapshot per recorded step is enough.
     hist, hist_t = [starts.copy()], [0.0]
     stop_row = np.zeros(n, dtype=int)
@@ -235,11 +341,18 @@ def _euler(velocity, starts, target, dt, max_time, tol, radius, every) -> Rollou
         for step in range(1, n_steps + 1):
             if not active.any():
                 break
+            if step - 1 in jumps:
+                if len(hist_t) == 1 or hist_t[-1] != (step - 1) * dt:
+                    hist.append(X.copy())
+                    hist_t.append((step - 1) * dt)
+                X[active] = X[active] + jumps[step - 1]
+                hist.append(X.copy())
+                hist_t.append((step - 1) * dt)
             idx = np.flatnonzero(active)
-            X[idx] = X[idx] + dt * velocity((step - 1) * dt, X[idx])
+            X[idx] = X[idx] + dt * plan.velocity((step - 1) * dt, X[idx])
             dist_i = np.linalg.norm(X[idx] - target(step * dt), axis=1)
-            bad = ~np.isfinite(dist_i) | (dist_i > radius)
-            done = (dist_i <= tol) & ~bad
+            bad = ~np.isfinite(dist_i) | (dist_i > plan.radius)
+            done = (dist_i <= tol) & ~bad & arrival & (step > settle_step)
             dist[idx] = np.where(np.isfinite(dist_i), dist_i, np.inf)
             stopped = bad | done
             if step % every == 0 or step == n_steps or stopped.any():
@@ -250,23 +363,37 @@ def _euler(velocity, starts, target, dt, max_time, tol, radius, every) -> Rollou
             active[idx[stopped]] = False
             stop_row[idx[stopped]] = len(hist) - 1
     stop_row[active] = len(hist) - 1  # out of time; the last step is always recorded
+    if not arrival:
+        converged = ~diverged & (dist <= tol)
     H, T = np.stack(hist), np.asarray(hist_t)
     paths = [H[: stop_row[i] + 1, i].copy() for i in range(n)]
     times = [T[: stop_row[i] + 1].copy() for i in range(n)]
-    return RolloutResult(paths, times, converged, diverged, dist, tol, dt, max_time, radius, "euler")
+    return _result(plan, paths, times, converged, diverged, dist, "euler")
 
 
-def _ivp(velocity, starts, target, dt, max_time, tol, radius, ivp_method) -> RolloutResult:
+def _segments(plan: _Plan) -> list[tuple[float, float, np.ndarray | None]]:
+    """``(t0, t1, jump at t0)`` pieces of ``[0, max_time]`` split at the pushes and the settle time."""
+    cuts = {0.0, min(plan.settle, plan.max_time)} | {p.time for p in plan.pushes
+                                                     if p.time < plan.max_time}
+    cuts = sorted(cuts)
+    ends = [*cuts[1:], plan.max_time]
+    out = []
+    for a, b in zip(cuts, ends, strict=True):
+        here = [p.jump for p in plan.pushes if p.time == a]
+        jump = np.sum(here, axis=0) if here else None
+        if b > a or jump is not None:
+            out.append((a, b, jump))
+    return out
+
+
+def _ivp_one(plan: _Plan, x0: np.ndarray, ivp_method: str) -> tuple[np.ndarray, np.ndarray, bool]:
+    """One start through every segment; ``(path (m, d), times (m,), escaped)``."""
     from scipy.integrate import solve_ivp
 
-    n, d = starts.shape
-    paths, times = [], []
-    converged = np.zeros(n, dtype=bool)
-    diverged = np.zeros(n, dtype=bool)
-    dist = np.empty(n)
+    target, tol, radius = plan.target.position, plan.tol, plan.radius
 
     def rhs(t, x):
-        return velocity(t, x[None])[0]
+        return plan.velocity(t, x[None])[0]
 
     def hit(t, x):
         return np.linalg.norm(x - target(t)) - tol
@@ -275,24 +402,49 @@ def _ivp(velocity, starts, target, dt, max_time, tol, radius, ivp_method) -> Rol
         return radius - np.linalg.norm(x - target(t)) if np.all(np.isfinite(x)) else -1.0
 
     hit.terminal = escape.terminal = True
+    ys, ts, x = [x0[None]], [np.zeros(1)], x0
+    for a, b, jump in _segments(plan):
+        if jump is not None:
+            x = x + jump
+            ys.append(x[None])
+            ts.append(np.array([a]))
+        if b <= a:
+            continue
+        judged = plan.stop == "arrival" and a >= plan.settle
+        sol = solve_ivp(rhs, (a, b), x, method=ivp_method,
+                        events=(hit, escape) if judged else (escape,),
+                        max_step=max(plan.dt * 100, plan.max_time / 100), rtol=1e-6,
+                        atol=1e-9 * radius)
+        ys.append(sol.y.T[1:])
+        ts.append(sol.t[1:])
+        x = sol.y[:, -1]
+        if sol.status == 1 or sol.status < 0 or not np.all(np.isfinite(x)):
+            escaped = sol.status == 1 and sol.t_events[-1].size > 0
+            return np.vstack(ys), np.concatenate(ts), bool(escaped)
+    return np.vstack(ys), np.concatenate(ts), False
+
+
+def _ivp(plan: _Plan, starts, ivp_method) -> RolloutResult:
+    n = starts.shape[0]
+    paths, times = [], []
+    converged = np.zeros(n, dtype=bool)
+    diverged = np.zeros(n, dtype=bool)
+    dist = np.empty(n)
+    target, tol = plan.target.position, plan.tol
+    immediate = plan.stop == "arrival" and plan.settle <= 0 and not plan.pushes
     with np.errstate(over="ignore", invalid="ignore"):
         for i in range(n):
-            if np.linalg.norm(starts[i] - target(0.0)) <= tol:
-                sol_y, sol_t = starts[i][:, None], np.zeros(1)
-                escaped = False
+            if immediate and np.linalg.norm(starts[i] - target(0.0)) <= tol:
+                path, t, escaped = starts[i][None].copy(), np.zeros(1), False
             else:
-                sol = solve_ivp(rhs, (0.0, max_time), starts[i], method=ivp_method, events=(hit, escape),
-                                max_step=max(dt * 100, max_time / 100), rtol=1e-6, atol=1e-9 * radius)
-                sol_y, sol_t = sol.y, sol.t
-                escaped = sol.status == 1 and sol.t_events[1].size > 0
-            end = sol_y[:, -1]
-            dist[i] = np.linalg.norm(end - target(sol_t[-1])) if np.all(np.isfinite(end)) else np.inf
+                path, t, escaped = _ivp_one(plan, starts[i], ivp_method)
+            end = path[-1]
+            dist[i] = np.linalg.norm(end - target(t[-1])) if np.all(np.isfinite(end)) else np.inf
             converged[i] = dist[i] <= tol * (1 + 1e-9)
-            diverged[i] = (not converged[i]) and (escaped or not dist[i] < radius)
-            paths.append(sol_y.T.copy())
-            times.append(sol_t.copy())
-    return RolloutResult(paths, times, converged, diverged, dist, tol, dt, max_time, radius,
-                         f"solve_ivp:{ivp_method}")
+            diverged[i] = (not converged[i]) and (escaped or not dist[i] < plan.radius)
+            paths.append(path)
+            times.append(t)
+    return _result(plan, paths, times, converged, diverged, dist, f"solve_ivp:{ivp_method}")
 
 
 def extend(field, result: RolloutResult, attractor, extra_time: float, which=None,
@@ -330,8 +482,10 @@ def extend(field, result: RolloutResult, attractor, extra_time: float, which=Non
     out = RolloutResult(list(result.trajectories), list(result.times), result.converged.copy(),
                         result.diverged.copy(), result.final_distance.copy(), result.tol, result.dt,
                         result.max_time + extra_time, result.divergence_radius,
-                        result.method + f"+{ivp_method}")
+                        result.method + f"+{ivp_method}", None, result.settle_time, result.pushes,
+                        result.max_speed)
     if not mask.any() or not (np.isfinite(extra_time) and extra_time > 0):
+        out.targets = [np.broadcast_to(target, tr.shape) for tr in out.trajectories]
         return out
     jac_fn = f.jacobian if isinstance(f, GMRField) else None
     radius, tol = result.divergence_radius, result.tol
@@ -377,4 +531,5 @@ def extend(field, result: RolloutResult, attractor, extra_time: float, which=Non
                     and sol.status == 0:
                 keep.append(i)
         active = np.array(keep, dtype=int)
+    out.targets = [np.broadcast_to(target, tr.shape) for tr in out.trajectories]
     return out
