@@ -66,6 +66,12 @@ class SEDS:
     n_jobs : int
         Worker processes for the K sweep or the starts (default 1: serial); results equal
         the serial ones.
+    warm_start : bool
+        scikit-learn's convention: when True and the estimator is fitted, the next ``fit``
+        starts from ``model_`` (one solve at its ``K``; ``n_components``, ``k_range``,
+        ``n_starts`` and ``random_state`` are then not used).  Pass every demo, old and new:
+        the model holds no data and is only the starting point.  What the start needed is in
+        ``solve_result_.info["warm_start"]``.
 
     Attributes
     ----------
@@ -82,7 +88,7 @@ class SEDS:
                  lyapunov="identity", lyapunov_solve: str = "joint",
                  solver: str = "ipopt", solver_options: dict | None = None, random_state: int = 0,
                  reg_covar: float = DEFAULT_REG_COVAR, require_certified: bool = True,
-                 verbose: bool = False, n_jobs: int = 1):
+                 verbose: bool = False, n_jobs: int = 1, warm_start: bool = False):
         self.n_components = n_components
         self.objective = objective
         self.k_range = k_range
@@ -98,6 +104,7 @@ class SEDS:
         self.require_certified = require_certified
         self.verbose = verbose
         self.n_jobs = n_jobs
+        self.warm_start = warm_start
 
     # scikit-learn's parameter protocol, without depending on BaseEstimator
     @classmethod
@@ -149,7 +156,7 @@ class SEDS:
         if self.solver_options is not None and not isinstance(self.solver_options, dict):
             raise InputError(f"Expected solver_options as a dict or None, got "
                              f"{type(self.solver_options).__name__}")
-        for name in ("require_certified", "verbose"):
+        for name in ("require_certified", "verbose", "warm_start"):
             if not isinstance(getattr(self, name), (bool, np.bool_)):
                 raise InputError(f"Expected {name} as True or False, got {getattr(self, name)!r}")
 
@@ -192,13 +199,15 @@ class SEDS:
         if attractor.shape != (d,):
             raise InputError(f"Expected attractor with shape ({d},), got {attractor.shape}")
         k = None if self.n_components == "bic" else int(self.n_components)
+        init_model = getattr(self, "model_", None) if self.warm_start else None
         outcome = fit_seds(X, Xd, attractor, n_components=k,
                            k_range=tuple(self.k_range) if k is None else None,
                            objective=self.objective, n_starts=self.n_starts, seed=self.random_state,
                            margin=self.margin, encoding=self.encoding, solver=self.solver,
                            solver_options=self.solver_options, reg_covar=self.reg_covar,
                            log=progress if self.verbose else quiet, lyapunov=self.lyapunov,
-                           lyapunov_solve=self.lyapunov_solve, n_jobs=self.n_jobs)
+                           lyapunov_solve=self.lyapunov_solve, n_jobs=self.n_jobs,
+                           init_model=init_model)
         report = verify(outcome.result.model, demos, margin=self.margin)
         if self.require_certified and not report.certified:
             raise NotCertifiedError(f"verification refused the learned model: {report.statement}")

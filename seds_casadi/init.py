@@ -273,3 +273,72 @@ def select_k_bic(X, Xd, k_range=range(1, 11), attractor=None, random_state: int 
         raise InputError(f"No K in {list(k_range)} fits {X.shape[0]} samples")
     best = min(curve, key=curve.get)
     return best, curve, fits
+
+
+def from_model(model: GMM, attractor, margin: float = 0.0, headroom: float = 0.0,
+               metric=None) -> tuple[GMM, dict]:
+    """A previous model as the initial guess of a new fit (warm start, incremental retraining).
+
+    The previous model was certified for its own problem; the new problem's margin, metric or
+    scaling (the headroom is in the new data's units) may still refuse it.  Each component whose
+    rate misses ``margin + headroom`` is moved to the nearest ``A_k`` that meets it
+    (:func:`seds_casadi.stability.project_component`, as :func:`project` does), keeping
+    ``pi``, ``mu_x``, ``Sigma_x`` and the conditional covariance; ``mu_xd = A_k (mu_x - xi*)``
+    enforces condition (a) exactly.
+
+    Parameters
+    ----------
+    model : GMM
+        The previous model (its ``K`` is the new fit's).
+    attractor : array_like, shape (n_dims,)
+        The new data's target; it must be the model's attractor.
+    margin, headroom : float
+        Required rate and the extra rate that keeps the solver's minors above their floor.
+    metric : array_like, shape (n_dims, n_dims), optional
+        ``P`` of the new fit (``None``: identity; a model metric other than that is dropped).
+
+    Returns
+    -------
+    initial : GMM
+    note : dict
+        ``used_as_is`` (bool), ``projected_components`` (list of int), ``rates_before``
+        (per component, the generalised rate ``lambda_max``), ``required_rate``, ``message``.
+    """
+    from .stability import rate_bounds
+
+    d = model.n_dims
+    target = as_array("attractor", attractor, 1, f"({d},)")
+    if target.shape != (d,):
+        raise InputError(f"Expected the data's target with the initial model's {d} dimensions, "
+                         f"got shape {target.shape}")
+    scale = 1.0 + float(np.abs(target).max())
+    if np.abs(model.attractor - target).max() > 1e-9 * scale:
+        raise InputError(f"Expected the initial model's attractor {model.attractor.tolist()} to be "
+                         f"the data's target, got target {target.tolist()}")
+    P = None if metric is None else normalize_metric(check_metric(metric, d, "metric"))
+    rate = float(margin) + float(headroom)
+    A_all, _ = model.linear_systems()
+    lam, _ = rate_bounds(A_all, P)
+    bad = [int(k) for k in np.flatnonzero(lam > -rate)]
+    cov, means = model.covariances.copy(), model.means.copy()
+    for k in range(model.n_components):
+        A_old, sx = A_all[k], cov[k, :d, :d]
+        A = project_component(A_old, P, rate) if k in bad else A_old
+        residual = cov[k, d:, d:] - A_old @ sx @ A_old.T
+        residual = 0.5 * (residual + residual.T)
+        w, V = np.linalg.eigh(residual)
+        residual = (V * np.maximum(w, 1e-9 * max(float(w.max()), np.finfo(float).tiny))) @ V.T
+        cov[k, d:, :d] = A @ sx
+        cov[k, :d, d:] = (A @ sx).T
+        cov[k, d:, d:] = A @ sx @ A.T + residual
+        means[k, d:] = A @ (means[k, :d] - target)
+    dropped = model.lyapunov is not None and (P is None or not np.allclose(model.metric, P))
+    message = ("the previous model is the start, as it is" if not bad else
+               f"components {bad} of the previous model missed the required rate {rate:.3g} "
+               "(margin + solver headroom) and were projected onto it")
+    if dropped:
+        message += "; its Lyapunov metric was replaced by this fit's"
+    note = {"used_as_is": not bad and not dropped, "projected_components": bad,
+            "rates_before": lam.tolist(), "required_rate": rate, "message": message}
+    meta = dict(model.meta, initial_guess="model", margin=float(margin))
+    return GMM(model.priors, means, cov, target, meta, P), note

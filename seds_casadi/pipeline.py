@@ -59,6 +59,7 @@ def fit_seds_problem(spec: ProblemSpec, demos, log=quiet, log_dir: Path | None =
     record : dict
         solve.json content: the chosen solve's own record plus starts and BIC curve.
     """
+    from .problem_file import load_init_model
     from .selection import fit_seds
     from .solve import DEFAULT_MARGIN
 
@@ -72,7 +73,7 @@ def fit_seds_problem(spec: ProblemSpec, demos, log=quiet, log_dir: Path | None =
                        encoding=c["encoding"], solver=solver, solver_options=options or None,
                        reg_covar=m["reg_covar"], log=log, log_dir=log_dir,
                        lyapunov=c["lyapunov"], lyapunov_solve=c["lyapunov_solve"],
-                       n_jobs=sv["n_jobs"])
+                       n_jobs=sv["n_jobs"], init_model=load_init_model(spec))
     result = outcome.result
     if sv["strict"] and result.status != "optimal":  # strict: "optimal" only, as solve(strict=True)
         from .exceptions import SolverError

@@ -102,6 +102,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "seed": Key((int,), 0, _seed),
         "reg_covar": Key(NUMBER, 1e-6, _nonneg),
         "n_starts": Key((int,), 1, _positive_int),
+        "init": Key((str,)),
     },
     "objective": {
         "kind": Key((str,), "em", _one_of(OBJECTIVE_KINDS)),
@@ -268,11 +269,49 @@ def _check_consistency(spec: ProblemSpec) -> None:
             f"{path}: [data.preprocess] window and order: expected only with velocity = 'savgol', got "
             f"velocity = {pre['velocity']!r}"
         )
-    if (model["n_components"] is None) == (model["k_range"] is None):
+    if model["init"] is not None:
+        _check_init(spec)
+    elif (model["n_components"] is None) == (model["k_range"] is None):
         raise ProblemFileError(
             f"{path}: [model]: expected exactly one of n_components or k_range, got "
             f"{'both' if model['n_components'] is not None else 'neither'}"
         )
+
+
+def _check_init(spec: ProblemSpec) -> None:
+    """``[model] init``: a warm start, for SEDS kinds, at the model's own K."""
+    path, model = spec.path, spec["model"]
+    if spec["objective"]["kind"] == "em":
+        raise ProblemFileError(f"{path}: [model] init: expected a SEDS kind (likelihood, mse, "
+                               "direction) to start from a model, got kind 'em'")
+    if model["k_range"] is not None or model["n_starts"] != 1:
+        raise ProblemFileError(f"{path}: [model] init: K is the initial model's and there is one "
+                               "start, so expected no k_range and n_starts = 1, got "
+                               f"k_range {model['k_range']} and n_starts {model['n_starts']}")
+
+
+def load_init_model(spec: ProblemSpec):
+    """The ``[model] init`` model (path relative to the problem file), or ``None``.
+
+    Raises
+    ------
+    ProblemFileError
+        The file is not a valid model file, or ``n_components`` is given and is not its K.
+    """
+    from .model import GMM
+
+    name = spec["model"]["init"]
+    if name is None:
+        return None
+    try:
+        model = GMM.load((spec.path.parent / name).resolve())
+    except InputError as exc:
+        raise ProblemFileError(f"{spec.path}: [model] init: {exc}") from None
+    k = spec["model"]["n_components"]
+    if k is not None and k != model.n_components:
+        raise ProblemFileError(f"{spec.path}: [model] n_components: expected the initial model's "
+                               f"K = {model.n_components} (or nothing), got {k}")
+    return model
 
 
 def load_problem_data(spec: ProblemSpec):
@@ -299,7 +338,7 @@ def load_problem_data(spec: ProblemSpec):
         raise ProblemFileError(f"{spec.path}: [data]: {exc}") from None
     m = spec["model"]
     key, k = ("n_components", m["n_components"]) if m["k_range"] is None else ("k_range", m["k_range"][1])
-    if k > demos.n_samples:
+    if k is not None and k > demos.n_samples:
         raise ProblemFileError(f"{spec.path}: [model] {key}: expected K at most the {demos.n_samples} "
                                f"samples of the data, got {k}")
     return demos

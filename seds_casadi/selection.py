@@ -28,7 +28,7 @@ import numpy as np
 from ._checks import as_array, check_positive_int
 from ._io import quiet
 from .exceptions import InputError, SolverError, SolverWarning
-from .init import DEFAULT_REG_COVAR, fit_em, project, select_k_bic, stabilize
+from .init import DEFAULT_REG_COVAR, fit_em, from_model, project, select_k_bic, stabilize
 from .model import GMM, parameter_count
 from .parametrize import Scaling
 from .problem import DEFAULT_DELTA, build_problem
@@ -407,7 +407,8 @@ def fit_seds(X, Xd, attractor, *, n_components: int | None = None, k_range=None,
              margin: float = DEFAULT_MARGIN, encoding: str = "minors", solver: str = "ipopt",
              solver_options: dict | None = None, reg_covar: float = DEFAULT_REG_COVAR,
              log=quiet, log_dir: Path | None = None, lyapunov="identity",
-             lyapunov_solve: str = "joint", n_jobs: int = 1) -> FitOutcome:
+             lyapunov_solve: str = "joint", n_jobs: int = 1,
+             init_model: GMM | None = None) -> FitOutcome:
     """SEDS at a fixed ``K`` (``n_components``) or with ``K`` chosen over ``k_range``.
 
     Parameters
@@ -421,11 +422,19 @@ def fit_seds(X, Xd, attractor, *, n_components: int | None = None, k_range=None,
     n_jobs : int
         Worker processes (:func:`run_tasks`): over ``K`` in a likelihood sweep (each ``K``'s
         starts then run serially in its worker), otherwise over the starts.
+    init_model : GMM, optional
+        Warm start (:func:`warm_start_fit`): one solve from this model, at its ``K``;
+        ``n_components``, ``k_range``, ``n_starts`` and ``seed`` are then not used.
 
     Returns
     -------
     FitOutcome
     """
+    if init_model is not None:
+        return warm_start_fit(X, Xd, attractor, init_model, objective=objective, margin=margin,
+                              encoding=encoding, solver=solver, solver_options=solver_options,
+                              log=log, log_dir=log_dir, lyapunov=lyapunov,
+                              lyapunov_solve=lyapunov_solve)
     n_jobs = check_positive_int("n_jobs", n_jobs)
     if (n_components is None) == (k_range is None):
         raise InputError("Expected exactly one of n_components and k_range")
@@ -504,3 +513,69 @@ def fit_seds(X, Xd, attractor, *, n_components: int | None = None, k_range=None,
     chosen.build_s = {k: outcomes[k].build_s[k] for k in ks}
     chosen.wall_s = time.perf_counter() - t0
     return chosen
+
+
+def warm_start_fit(X, Xd, attractor, init_model: GMM, *, objective: str = "likelihood",
+                   margin: float = DEFAULT_MARGIN, encoding: str = "minors", solver: str = "ipopt",
+                   solver_options: dict | None = None, log=quiet, log_dir: Path | None = None,
+                   lyapunov="identity", lyapunov_solve: str = "joint") -> FitOutcome:
+    """Retrain from a previous model on all the demos given (old and new): one solve at its ``K``.
+
+    The model is only the starting point (a model file holds no data).  It must be a feasible
+    start for this problem's margin and metric: :func:`seds_casadi.init.from_model` checks it
+    and projects the components that are not, and its note (what was done) goes into
+    ``result.info["warm_start"]`` (solve.json) and the log.
+
+    Parameters
+    ----------
+    X, Xd : array_like, shape (n_samples, n_dims)
+    attractor : array_like, shape (n_dims,)
+    init_model : GMM
+        Its ``n_dims`` and attractor must be the data's.
+
+    Returns
+    -------
+    FitOutcome
+    """
+    t0 = time.perf_counter()
+    X = as_array("X", X, 2, "(n_samples, n_dims)")
+    Xd, attractor = np.asarray(Xd, float), np.asarray(attractor, float)
+    if not isinstance(init_model, GMM) or init_model.n_dims != X.shape[1]:
+        raise InputError(f"Expected init_model as a GMM with n_dims={X.shape[1]} like the data, "
+                         f"got {init_model!r:.80}")
+    K, d = init_model.n_components, X.shape[1]
+    if K > X.shape[0]:
+        raise InputError(f"Expected the initial model's K = {K} at most the {X.shape[0]} samples")
+    plan = plan_metric(lyapunov, lyapunov_solve, X, Xd, attractor)
+    P = None
+    if plan.mode != "identity":
+        P = init_model.lyapunov if init_model.lyapunov is not None else plan.starts[0][1]
+        P = np.eye(d) if P is None else P
+    headroom = start_headroom(DEFAULT_DELTA, d, P) / Scaling.from_data(X, Xd, attractor).rate
+    initial, note = from_model(init_model, attractor, margin, headroom, P)
+    log(f"warm start from the previous model (K={K}): {note['message']}")
+    t_build = time.perf_counter()
+    problem = _problem_for(K, d, X.shape[0], objective, margin, encoding, plan.mode)
+    build_s = time.perf_counter() - t_build
+    with tempfile.TemporaryDirectory(prefix="seds-warm-") as tmp:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", SolverWarning)  # the status is in the record
+            result = solve(X, Xd, attractor, initial, objective=objective, margin=margin,
+                           encoding=encoding, solver=solver, solver_options=solver_options,
+                           out_dir=Path(tmp), problem=problem, metric=plan.mode,
+                           log=None if log is quiet else log)
+        if log_dir is not None:
+            _copy_logs(Path(tmp), log_dir, result)
+    result.info["warm_start"] = note
+    certified = is_certified(result.model, margin)
+    record = StartRecord(K, None, result.status, float(result.objective_value),
+                         float(result.initial_objective_value), int(result.iterations),
+                         float(result.timings.get("solve_s", np.nan)), certified, "model")
+    log(f"K={K} warm start: {result.status}, objective {result.objective_value:.6g} after "
+        f"{result.iterations} iterations" + ("" if certified else ", NOT certified"))
+    if result.status != "optimal":
+        warnings.warn(f"K={K} warm start ended with status {result.status!r} "
+                      f"({result.raw_status}); its best feasible iterate is returned",
+                      SolverWarning, stacklevel=2)
+    return FitOutcome(result, certified, [record], build_s={K: build_s},
+                      wall_s=time.perf_counter() - t0, metric_plan=plan.to_dict(X, Xd, attractor))
