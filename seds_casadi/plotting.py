@@ -302,42 +302,55 @@ def figure_rollouts(field, result, demos=None, extent=None, attractor=None) -> F
     """
     paths = _paths(result)
     d = paths[0].shape[1]
-    targets = result.targets or []
+    targets = [np.asarray(t) for t in (result.targets or [])]
+    moving = [t for t in targets if len(t) and np.ptp(t, axis=0).max() > 0]
     att = np.asarray(attractor if attractor is not None else result.final_targets[0], float)
-    pairs = PAIRS_3D if d == 3 else ((0, 1),)
-    fig = Figure(figsize=(4.6 * (len(pairs) + (d == 3)) if d == 3 else 7.5, 8.2),
-                 layout="constrained")
-    grid = fig.add_gridspec(2, len(pairs) + (d == 3), height_ratios=(2.2, 1))
     if d == 3:
+        fig = Figure(figsize=(10, 12), layout="constrained")
+        grid = fig.add_gridspec(3, 2, height_ratios=(1.6, 1.6, 1))
         ax3 = fig.add_subplot(grid[0, 0], projection="3d")
-        plot_paths_3d(ax3, demos, paths, att, [np.asarray(t) for t in targets])
+        plot_paths_3d(ax3, demos, paths, att, moving)
         ax3.legend(loc="upper left", fontsize=7)
-    for col, pair in enumerate(pairs, start=int(d == 3)):
-        ax = fig.add_subplot(grid[0, col])
+        cells = [(pair, fig.add_subplot(grid[(i + 1) // 2, (i + 1) % 2]))
+                 for i, pair in enumerate(PAIRS_3D)]
+    else:
+        fig = Figure(figsize=(7.5, 8.2), layout="constrained")
+        grid = fig.add_gridspec(2, 1, height_ratios=(2.2, 1))
+        cells = [((0, 1), fig.add_subplot(grid[0, 0]))]
+    for n, (pair, ax) in enumerate(cells):
         ext = extent if extent is not None else _extent_around(paths, targets, pair)
         plot_streamlines(ax, field, ext, demos=demos, rollouts=paths, attractor=att, axes=pair,
                          n_grid=60, density=1.0)
-        for i, tg in enumerate(targets):
-            tg = np.asarray(tg)
-            ax.plot(tg[:, pair[0]], tg[:, pair[1]], "--", color="tab:green", lw=1.6,
-                    label="target path" if i == 0 else None)
+        _mark_targets(ax, moving, pair)
         _mark_pushes(ax, result, pair)
-        if targets:
-            end = np.asarray(targets[0])[-1]
-            ax.plot(end[pair[0]], end[pair[1]], "*", color="tab:green", mec="k", ms=11,
-                    label="target's final position")
-        ax.legend(loc="lower right", fontsize=7)
-    ax_d = fig.add_subplot(grid[1, :])
-    for i, (path, t) in enumerate(zip(paths, result.times, strict=True)):
-        tg = np.asarray(targets[i]) if targets else att
-        ax_d.semilogy(t, np.maximum(np.linalg.norm(path - tg, axis=1), 1e-12), lw=1.0)
-    ax_d.axhline(result.tol, color="k", lw=0.8, ls=":", label="tol")
-    if result.settle_time > 0:
-        ax_d.axvline(result.settle_time, color="tab:green", lw=0.8, ls="--", label="settle time")
-    ax_d.set_xlabel("t")
-    ax_d.set_ylabel("|xi - xi*(t)|")
-    ax_d.legend(fontsize=7)
+        if n == 0:
+            ax.legend(loc="lower right", fontsize=7)
+    _plot_distances(fig.add_subplot(grid[-1, :]), result, paths, targets, att)
     return fig
+
+
+def _mark_targets(ax, moving, pair) -> None:
+    for i, tg in enumerate(moving):
+        ax.plot(tg[:, pair[0]], tg[:, pair[1]], "--", color="tab:green", lw=1.6,
+                label="target path" if i == 0 else None)
+    if moving:
+        end = moving[0][-1]
+        ax.plot(end[pair[0]], end[pair[1]], "*", color="tab:green", mec="k", ms=11,
+                label="target's final position")
+
+
+def _plot_distances(ax, result, paths, targets, att) -> None:
+    """``|xi - xi*(t)|`` over time per rollout, the tolerance and the settle time."""
+    for i, (path, t) in enumerate(zip(paths, result.times, strict=True)):
+        tg = targets[i] if targets else att
+        ax.semilogy(t, np.maximum(np.linalg.norm(path - tg, axis=1), 1e-12), lw=1.0)
+    ax.axhline(result.tol, color="k", lw=0.8, ls=":", label="tol")
+    if result.settle_time > 0:
+        ax.axvline(result.settle_time, color="tab:green", lw=0.8, ls="--",
+                   label="settle time (target stopped, last push)")
+    ax.set_xlabel("t")
+    ax.set_ylabel("|xi - xi*(t)|")
+    ax.legend(fontsize=7)
 
 
 def _extent_around(paths, targets, pair, pad: float = 0.1) -> tuple[float, float, float, float]:

@@ -53,3 +53,41 @@ def test_learned_metric_example(tmp_path):
          if k in ("identity", "learned")}
     assert e["learned"] < e["identity"]
     assert (tmp_path / "Angle_learned_metric.png").stat().st_size > 10_000
+
+
+OLD_DEMOS_SLACK = 0.05
+"""Retraining on old + new demos at the same K may trade accuracy on the old demos for the new
+ones: eq. 23 on the old demos may rise by at most this (absolute; measured 0.036 on CShape)."""
+
+
+@pytest.mark.slow
+def test_fig7b_moving_target_example(tmp_path):
+    lines = run_example("fig7b_moving_target.py", "Angle", tmp_path)
+    for name in ("fixed target", "target displaced at t = 1.5 s", "moving target, no feed-forward",
+                 "moving target, feed-forward"):
+        assert lines[name].startswith("converged True")
+    lag = {k: float(re.search(r"at t = 3.9 s ([0-9.e+-]+)", lines[k]).group(1))
+           for k in ("moving target, no feed-forward", "moving target, feed-forward")}
+    assert lag["moving target, feed-forward"] < lag["moving target, no feed-forward"]
+    assert (tmp_path / "Angle_moving_target.png").stat().st_size > 10_000
+
+
+@pytest.mark.slow
+def test_fig8_retraining_example(tmp_path):
+    lines = run_example("fig8_retraining.py", "CShape", tmp_path)
+    before = [float(v) for _, v in re.findall(r"(old|new) demos = ([0-9.]+)",
+                                              lines["previous (4 demos)"])]
+    after = [float(v) for _, v in re.findall(r"(old|new) demos = ([0-9.]+)",
+                                             lines["retrained (warm start, 7 demos)"])]
+    assert lines["retrained (warm start, 7 demos)"].startswith("certified")
+    assert after[1] < before[1]  # the new demos are fitted better after retraining
+    assert after[0] <= before[0] + OLD_DEMOS_SLACK  # the old ones worsen by at most this
+    assert (tmp_path / "CShape_retraining.png").stat().st_size > 10_000
+
+
+@pytest.mark.slow
+def test_push_recovery_example(tmp_path):
+    lines = run_example("push_recovery.py", tmp_path)
+    assert lines["model"].startswith("certified")
+    assert lines["converged after the pushes"] == "4 of 4"
+    assert (tmp_path / "push_recovery_3d.png").stat().st_size > 10_000
