@@ -44,14 +44,15 @@ def one_shape(shape: str) -> list:
             score(previous, old), score(previous, new),
             f"{wall(fresh):.2f}", fresh.result.iterations, score(fresh.result.model, old),
             score(fresh.result.model, new), "yes" if fresh.certified else "NO",
-            f"{wall(warm):.2f}", warm.result.iterations, score(warm.result.model, old),
+            f"{wall(warm):.2f}", f"{wall(fresh) / wall(warm):.1f}", warm.result.iterations,
+            score(warm.result.model, old),
             score(warm.result.model, new), "yes" if warm.certified else "NO",
             len(note["projected_components"])]
 
 
 COLUMNS = ["shape", "previous: old", "previous: new",
            "fresh [s]", "fresh iters", "fresh: old", "fresh: new", "fresh certified",
-           "warm [s]", "warm iters", "warm: old", "warm: new", "warm certified",
+           "warm [s]", "fresh / warm time", "warm iters", "warm: old", "warm: new", "warm certified",
            "components projected at the start"]
 
 
@@ -71,7 +72,9 @@ def main() -> None:
         "components that missed the margin plus the solver's headroom are projected onto it "
         "first). Times are wall seconds of the fit without the NLP's symbolic build. 'old' and "
         f"'new' are eq. 23 on demos 1-{N_OLD} and {N_OLD + 1}-7 (lower is better). The machine's "
-        f"load average was {load:.2f} when the run started (other jobs share its cores).",
+        f"load average was {load:.2f} when the run started (other jobs share its cores). A warm "
+        "start stays near the previous model's local optimum: on the new demos it may end worse "
+        "or better than a fresh fit, which starts from EM on all the data.",
         table(COLUMNS, rows)])
     print(text)
     if not args.no_write:

@@ -290,6 +290,9 @@ def _make_plan(f, starts, attractor, dt, max_time, tol, divergence_factor, pertu
             auto_T += scale / max_speed
         dt = auto_dt if dt is None else dt
         max_time = settle + auto_T if max_time is None else max_time
+    if settle >= max_time:
+        raise InputError(f"Expected max_time beyond the settle time {settle:g} (the target's stop "
+                         f"and the last push), got max_time {max_time:g}")
     tol = DEFAULT_TOL_REL * scale if tol is None else float(tol)
 
     def velocity(t: float, X: np.ndarray) -> np.ndarray:

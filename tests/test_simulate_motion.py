@@ -145,7 +145,8 @@ def test_target_path_and_command_line_forms(tmp_path):
 def test_rollout_rejects_bad_settings(model):
     for kwargs, match in (({"stop": "never"}, "stop"), ({"max_speed": 0.0}, "max_speed"),
                           ({"settle_time": -1.0}, "settle_time"),
-                          ({"pushes": [(1.0, [1.0])]}, "pushes")):
+                          ({"pushes": [(1.0, [1.0])]}, "pushes"),
+                          ({"pushes": [(5.0, [1.0, 0.0])], "max_time": 2.0}, "settle time")):
         with pytest.raises(InputError, match=match):
             rollout(model, [[1.0, 1.0]], attractor=np.zeros(2), **kwargs)
 

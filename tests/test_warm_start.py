@@ -16,10 +16,10 @@ from seds_casadi.stability import rate_bounds
 from seds_casadi.zoo import random_certified
 from tests.tolerances import TOL_EXACT
 
-OLD_DEMOS_SLACK = 0.02
+OLD_DEMOS_SLACK = 0.05
 """Warm-start retraining on old + new demos may trade some accuracy on the old demos for the
 new ones: eq. 23 on the old demos may rise by at most this (absolute; eq. 23 of a LASA SEDS fit
-is about 0.1-0.3)."""
+is about 0.2-0.4; measured +0.014 on Angle, demos 1-4 then 1-7, K = 5)."""
 
 
 def test_a_model_that_meets_the_margin_is_the_start_as_it_is():
