@@ -318,7 +318,8 @@ def figure_rollouts(field, result, demos=None, extent=None, attractor=None) -> F
         grid = fig.add_gridspec(2, 1, height_ratios=(2.2, 1))
         cells = [((0, 1), fig.add_subplot(grid[0, 0]))]
     for n, (pair, ax) in enumerate(cells):
-        ext = extent if extent is not None else _extent_around(paths, targets, pair)
+        shown = paths + ([demo.positions for demo in demos.demos] if demos is not None else [])
+        ext = extent if extent is not None else _extent_around(shown, targets, pair)
         plot_streamlines(ax, field, ext, demos=demos, rollouts=paths, attractor=att, axes=pair,
                          n_grid=60, density=1.0)
         _mark_targets(ax, moving, pair)

@@ -13,7 +13,7 @@ import json
 
 import numpy as np
 
-from ._io import jsonable, progress, write_text_atomic
+from ._io import jsonable, progress, quiet, write_text_atomic
 from ._versions import library_versions
 from .errors import EXIT_OK, stage
 from .exceptions import InputError
@@ -119,5 +119,6 @@ def cmd_simulate(args) -> int:
               f"{settled}")
     print(f"{record['n_converged']} of {record['n_rollouts']} rollouts converged (tol "
           f"{result.tol:.3g}, judged after t = {result.settle_time:.4g})")
-    progress(f"wrote {run.shown}/: rollouts.csv, simulate.json, rollouts.png")
+    log = quiet if getattr(args, "quiet", False) else progress
+    log(f"wrote {run.shown}/: rollouts.csv, simulate.json, rollouts.png")
     return EXIT_OK
