@@ -24,7 +24,7 @@ import numpy as np
 
 from _common import ROOT, header, table, write_section
 from seds_casadi.data import lasa_names, load_lasa, protocol_p1
-from seds_casadi.exceptions import InputError, SolverWarning
+from seds_casadi.exceptions import InputError
 from seds_casadi.selection import StartsFailed, fit_seds, run_tasks
 from seds_casadi.synthetic import synthetic_nonlinear
 
@@ -47,10 +47,13 @@ def synthetic_problems() -> dict:
 
 
 def one_case(args) -> dict:
-    name, demos, objective, K, encoding = args
+    name, demos, objective, K, encoding, guess = args
     t0 = time.perf_counter()
-    row = {"case": name, "objective": objective, "K": K, "encoding": encoding}
+    row = {"case": name, "objective": objective, "K": K, "encoding": encoding,
+           "initial_guess": guess}
     kwargs = {} if encoding == "auto" else {"encoding": encoding}
+    if guess != "regression":
+        kwargs["initial_guess"] = guess
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
@@ -65,6 +68,7 @@ def one_case(args) -> dict:
     res = out.result
     row.update(status=res.status, raw=res.raw_status, iters=int(res.iterations),
                wall_s=time.perf_counter() - t0, certified=bool(out.certified),
+               solve_s=float(res.timings.get("solve_s", float("nan"))),
                encoding_used=res.info.get("encoding", encoding))
     return row
 
@@ -76,8 +80,9 @@ def cases(args) -> list:
             problems[name] = protocol_p1(load_lasa(name))
     if not args.lasa_only:
         problems.update(synthetic_problems())
-    return [(name, demos, obj, K, enc) for obj in args.objectives for name, demos in problems.items()
-            for K in range(args.k[0], args.k[1] + 1) for enc in args.encodings]
+    return [(name, demos, obj, K, enc, guess) for obj in args.objectives
+            for name, demos in problems.items() for K in range(args.k[0], args.k[1] + 1)
+            for enc in args.encodings for guess in args.initial_guesses]
 
 
 def render(rows: list) -> str:
@@ -88,27 +93,30 @@ def render(rows: list) -> str:
     groups = {}
     for r in rows:
         kind = "LASA (30 shapes)" if not r["case"].startswith("synthetic") else "synthetic 3-D/4-D"
-        groups.setdefault((r["objective"], kind, r["encoding"]), []).append(r)
+        groups.setdefault((r["objective"], kind, r["encoding"], r.get("initial_guess", "algorithm1")),
+                          []).append(r)
     summary_rows = []
-    for (obj, kind, enc), rs in sorted(groups.items()):
+    for (obj, kind, enc, guess), rs in sorted(groups.items()):
         n_opt = sum(r["status"] == "optimal" for r in rs)
         n_ref = sum(r["status"] == "refused" for r in rs)
         ks = sorted({r["K"] for r in rs})
         its = [r["iters"] for r in rs if "iters" in r]
-        times = [r["wall_s"] for r in rs if r["status"] != "refused"]
-        summary_rows.append([obj, kind, enc, f"{ks[0]}..{ks[-1]}", len(rs),
+        times = [r["solve_s"] for r in rs if "solve_s" in r]
+        summary_rows.append([obj, kind, enc, guess, f"{ks[0]}..{ks[-1]}", len(rs),
                              f"{n_opt} ({100 * n_opt / max(len(rs) - n_ref, 1):.0f}%)", n_ref,
                              len(rs) - n_opt - n_ref,
                              f"{statistics.median(its):.0f}" if its else "-",
                              f"{statistics.median(times):.2f}" if times else "-"])
-    parts.append(table(["objective", "cases", "encoding", "K", "n", "optimal", "refused",
-                        "other", "median iterations", "median time (s)"], summary_rows))
+    parts.append(table(["objective", "cases", "encoding", "initial guess", "K", "n", "optimal",
+                        "refused",
+                        "other", "median iterations", "median solve (s)"], summary_rows))
     others = [r for r in rows if r["status"] not in ("optimal", "refused")]
     parts += ["", f"Cases that did not end \"optimal\" ({len(others)}):", ""]
     if others:
-        parts.append(table(["objective", "case", "K", "encoding", "status", "solver's reason",
-                            "iterations", "certified"],
-                           [[r["objective"], r["case"], r["K"], r["encoding"], r["status"],
+        parts.append(table(["objective", "case", "K", "encoding", "initial guess", "status",
+                            "solver's reason", "iterations", "certified"],
+                           [[r["objective"], r["case"], r["K"], r["encoding"],
+                             r.get("initial_guess", "algorithm1"), r["status"],
                              r.get("raw", r.get("reason", ""))[:80], r.get("iters", "-"),
                              r.get("certified", "-")] for r in others]))
     return "\n".join(parts)
@@ -122,6 +130,8 @@ def main() -> None:
     ap.add_argument("--lasa-only", action="store_true")
     ap.add_argument("--k", nargs=2, type=int, default=[1, 10])
     ap.add_argument("--encodings", nargs="+", default=["auto"])
+    ap.add_argument("--initial-guesses", nargs="+", default=["regression"],
+                    help="regression (the default) and/or algorithm1 (the paper's, the previous default)")
     ap.add_argument("--n-jobs", type=int, default=1)
     ap.add_argument("--tag", default="default", help="results file suffix and docs section")
     ap.add_argument("--render-only", action="store_true")

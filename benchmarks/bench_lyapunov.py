@@ -45,7 +45,8 @@ def one(demos, objective, **kwargs):
     kwargs = {"lyapunov": "learned", **kwargs}
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", SolverWarning)
-        out = fit_seds(demos.X, demos.Xd, demos.target, objective=objective, **kwargs)
+        out = fit_seds(demos.X, demos.Xd, demos.target, objective=objective,
+                       initial_guess="algorithm1", **kwargs)
     wall = time.perf_counter() - t0
     model = out.result.model
     rep = verify(model, demos, margin=DEFAULT_MARGIN, rollouts=False)

@@ -9,7 +9,9 @@ Usage: python benchmarks/bench_seds.py [--objectives likelihood mse] [--shapes A
        [--starts 3] [--no-sweep] [--no-write]
 
 MSE is run at K = 6 and at the EM-BIC K, one start each (its exact-Hessian solve is ~10x
-slower than the likelihood's); the restarts apply to the likelihood.
+slower than the likelihood's); the restarts apply to the likelihood.  Every start is the
+paper's Algorithm 1 (``initial_guess="algorithm1"``), as in the paper's own comparison; the
+package's default start is measured by bench_convergence.py.
 """
 
 from __future__ import annotations
@@ -34,7 +36,8 @@ RESULTS = ROOT / "benchmarks" / "results"
 
 def one(demos, objective, **kwargs):
     t0 = time.perf_counter()
-    out = fit_seds(demos.X, demos.Xd, demos.target, objective=objective, **kwargs)
+    out = fit_seds(demos.X, demos.Xd, demos.target, objective=objective,
+                   initial_guess="algorithm1", **kwargs)
     wall = time.perf_counter() - t0
     model = out.result.model
     rep = verify(model, demos, margin=kwargs.get("margin", DEFAULT_MARGIN), rollouts=False)

@@ -16,11 +16,11 @@ from ._checks import as_array
 from ._io import progress, quiet
 from .data import Demos, origin_attractor
 from .exceptions import InputError, NotCertifiedError, NotFittedError
-from .init import DEFAULT_REG_COVAR
+from .init import DEFAULT_REG_COVAR, INITIAL_GUESSES
 from .parametrize import OBJECTIVES
 from .problem_file import SEED_MAX, SOLVERS
-from .stability import ENCODING_CHOICES
 from .solve import DEFAULT_MARGIN
+from .stability import ENCODING_CHOICES
 
 
 def _is_int(value, minimum: int) -> bool:
@@ -74,6 +74,9 @@ class SEDS:
         ``n_starts`` and ``random_state`` are then not used).  Pass every demo, old and new:
         the model holds no data and is only the starting point.  What the start needed is in
         ``solve_result_.info["warm_start"]``.
+    initial_guess : {"regression", "algorithm1"}
+        How each EM fit becomes a feasible start: a constrained regression of each ``A_k``
+        (default), or the paper's Algorithm 1 (:data:`~seds_casadi.init.INITIAL_GUESSES`).
 
     Attributes
     ----------
@@ -90,7 +93,8 @@ class SEDS:
                  lyapunov="identity", lyapunov_solve: str = "joint",
                  solver: str = "ipopt", solver_options: dict | None = None, random_state: int = 0,
                  reg_covar: float = DEFAULT_REG_COVAR, require_certified: bool = True,
-                 verbose: bool = False, n_jobs: int = 1, warm_start: bool = False):
+                 verbose: bool = False, n_jobs: int = 1, warm_start: bool = False,
+                 initial_guess: str = "regression"):
         self.n_components = n_components
         self.objective = objective
         self.k_range = k_range
@@ -107,6 +111,7 @@ class SEDS:
         self.verbose = verbose
         self.n_jobs = n_jobs
         self.warm_start = warm_start
+        self.initial_guess = initial_guess
 
     # scikit-learn's parameter protocol, without depending on BaseEstimator
     @classmethod
@@ -151,7 +156,8 @@ class SEDS:
             value = getattr(self, name)
             if not _is_number(value) or value < 0:
                 raise InputError(f"Expected {name} as a finite number >= 0, got {value!r}")
-        for name, options in (("encoding", ENCODING_CHOICES), ("solver", SOLVERS)):
+        for name, options in (("encoding", ENCODING_CHOICES), ("solver", SOLVERS),
+                              ("initial_guess", INITIAL_GUESSES)):
             if getattr(self, name) not in options:
                 raise InputError(f"Expected {name} as one of {', '.join(map(repr, options))}, got "
                                  f"{getattr(self, name)!r}")
@@ -209,7 +215,7 @@ class SEDS:
                            solver_options=self.solver_options, reg_covar=self.reg_covar,
                            log=progress if self.verbose else quiet, lyapunov=self.lyapunov,
                            lyapunov_solve=self.lyapunov_solve, n_jobs=self.n_jobs,
-                           init_model=init_model)
+                           init_model=init_model, initial_guess=self.initial_guess)
         report = verify(outcome.result.model, demos, margin=self.margin)
         if self.require_certified and not report.certified:
             raise NotCertifiedError(f"verification refused the learned model: {report.statement}")

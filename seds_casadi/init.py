@@ -15,6 +15,15 @@ from .stability import check_metric, normalize_metric, project_component
 DEFAULT_REG_COVAR = 1e-6  # relative to the data variance, see fit_em
 
 
+INITIAL_GUESSES = ("regression", "algorithm1")
+"""How an EM fit becomes a feasible start: ``"regression"`` (default), a constrained
+regression of each ``A_k`` through the target (:func:`~seds_casadi.init.project`), or the
+paper's Algorithm 1 (:func:`~seds_casadi.init.stabilize`, ``P = I`` only).  Measured on 10
+LASA shapes at K = 6 (SEDS-Likelihood): median 32 iterations against 115, and a lower
+objective on every shape (docs/benchmarks.md, convergence section;
+Algorithm 1 stays available to reproduce the paper)."""
+
+
 def _check_xy(X, Xd) -> tuple[np.ndarray, np.ndarray]:
     X = as_array("X", X, 2, "(n_samples, n_dims)")
     Xd = as_array("Xd", Xd, 2, "(n_samples, n_dims)")

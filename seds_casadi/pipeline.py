@@ -73,7 +73,8 @@ def fit_seds_problem(spec: ProblemSpec, demos, log=quiet, log_dir: Path | None =
                        encoding=c["encoding"], solver=solver, solver_options=options or None,
                        reg_covar=m["reg_covar"], log=log, log_dir=log_dir,
                        lyapunov=c["lyapunov"], lyapunov_solve=c["lyapunov_solve"],
-                       n_jobs=sv["n_jobs"], init_model=load_init_model(spec))
+                       n_jobs=sv["n_jobs"], init_model=load_init_model(spec),
+                       initial_guess=m["initial_guess"])
     result = outcome.result
     if sv["strict"] and result.status != "optimal":  # strict: "optimal" only, as solve(strict=True)
         from .exceptions import SolverError

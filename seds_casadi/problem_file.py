@@ -16,6 +16,7 @@ from typing import Any
 from ._io import read_utf8
 from .data import VELOCITY_METHODS
 from .exceptions import InputError, ProblemFileError
+from .init import INITIAL_GUESSES
 from .stability import ENCODING_CHOICES
 
 OBJECTIVE_KINDS = ("em", "likelihood", "mse", "direction")
@@ -103,6 +104,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "reg_covar": Key(NUMBER, 1e-6, _nonneg),
         "n_starts": Key((int,), 1, _positive_int),
         "init": Key((str,)),
+        "initial_guess": Key((str,), "regression", _one_of(INITIAL_GUESSES)),
     },
     "objective": {
         "kind": Key((str,), "em", _one_of(OBJECTIVE_KINDS)),

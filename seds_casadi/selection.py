@@ -28,7 +28,15 @@ import numpy as np
 from ._checks import as_array, check_positive_int
 from ._io import quiet
 from .exceptions import InputError, SolverError, SolverWarning
-from .init import DEFAULT_REG_COVAR, fit_em, from_model, project, select_k_bic, stabilize
+from .init import (
+    DEFAULT_REG_COVAR,
+    INITIAL_GUESSES,
+    fit_em,
+    from_model,
+    project,
+    select_k_bic,
+    stabilize,
+)
 from .model import GMM, parameter_count
 from .parametrize import Scaling
 from .problem import DEFAULT_DELTA, build_problem
@@ -111,10 +119,12 @@ def plan_metric(lyapunov, lyapunov_solve: str, X, Xd, attractor, seed: int = 0) 
 
 
 def initial_guess(em: GMM, X, Xd, attractor, margin: float, metric: np.ndarray | None,
-                  headroom: float) -> GMM:
-    """Algorithm 1 for ``P = I``; otherwise its projection form with ``P``; both leave the
-    solver's minors at least twice its floor by ``headroom`` (1/time)."""
-    if metric is None:
+                  headroom: float, method: str = "regression") -> GMM:
+    """The start of one solve (:data:`~seds_casadi.init.INITIAL_GUESSES`); every method leaves the solver's
+    minors at least twice its floor by ``headroom`` (1/time)."""
+    if method not in INITIAL_GUESSES:
+        raise InputError(f"Expected initial_guess in {INITIAL_GUESSES}, got {method!r}")
+    if metric is None and method == "algorithm1":
         return stabilize(em, attractor, margin=margin, headroom=headroom)
     return project(em, X, Xd, attractor, margin=margin, metric=metric, headroom=headroom)
 
@@ -219,6 +229,7 @@ class StartTask:
     metric: np.ndarray | None
     out: Path
     log: object = None
+    initial_guess: str = "regression"
 
 
 @functools.lru_cache(maxsize=4)
@@ -239,7 +250,8 @@ def run_start(task: StartTask) -> tuple[SolveResult | None, str | None]:
                     reg_covar=task.reg_covar)
         rate = Scaling.from_data(X, Xd, task.attractor).rate
         headroom = start_headroom(DEFAULT_DELTA, d, task.metric) / rate
-        initial = initial_guess(em, X, Xd, task.attractor, task.margin, task.metric, headroom)
+        initial = initial_guess(em, X, Xd, task.attractor, task.margin, task.metric, headroom,
+                                task.initial_guess)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", SolverWarning)  # the status is in the record
             result = solve(X, Xd, task.attractor, initial, objective=task.objective,
@@ -288,7 +300,7 @@ def multistart(X, Xd, attractor, n_components: int, *, objective: str = "likelih
                encoding: str = "auto", solver: str = "ipopt", solver_options: dict | None = None,
                reg_covar: float = DEFAULT_REG_COVAR, log=quiet,
                log_dir: Path | None = None, plan: MetricPlan | None = None,
-               n_jobs: int = 1) -> FitOutcome:
+               n_jobs: int = 1, initial_guess: str = "regression") -> FitOutcome:
     """Solve from ``n_starts`` EM seeds (``seed``, ``seed + 1``, ...) and keep the best.
 
     Every seed is solved once per start metric of ``plan`` (default: ``P = I`` only); the
@@ -303,12 +315,16 @@ def multistart(X, Xd, attractor, n_components: int, *, objective: str = "likelih
     plan : MetricPlan, optional
     n_jobs : int
         Worker processes for the starts (:func:`run_tasks`); results equal the serial ones.
+    initial_guess : {"regression", "algorithm1"}
+        How each EM fit becomes a feasible start (:data:`~seds_casadi.init.INITIAL_GUESSES`).
 
     Returns
     -------
     FitOutcome
     """
     n_starts = check_positive_int("n_starts", n_starts)
+    if initial_guess not in INITIAL_GUESSES:
+        raise InputError(f"Expected initial_guess in {INITIAL_GUESSES}, got {initial_guess!r}")
     plan = plan or MetricPlan("identity", "identity", (("identity", None),))
     t0 = time.perf_counter()
     X, Xd = np.asarray(X, float), np.asarray(Xd, float)
@@ -326,7 +342,8 @@ def multistart(X, Xd, attractor, n_components: int, *, objective: str = "likelih
                 out.mkdir()
                 tasks.append(StartTask(X, Xd, attractor, n_components, objective, margin, encoding,
                                        solver, solver_options, reg_covar, plan.mode, seed + s,
-                                       label, P, out, None if log is quiet else log))
+                                       label, P, out, None if log is quiet else log,
+                                       initial_guess))
         outputs = run_tasks(run_start, tasks, n_jobs, bar=log is not quiet,
                             what=f"K={n_components} starts")
         best, starts = None, []
@@ -409,7 +426,7 @@ def fit_seds(X, Xd, attractor, *, n_components: int | None = None, k_range=None,
              solver_options: dict | None = None, reg_covar: float = DEFAULT_REG_COVAR,
              log=quiet, log_dir: Path | None = None, lyapunov="identity",
              lyapunov_solve: str = "joint", n_jobs: int = 1,
-             init_model: GMM | None = None) -> FitOutcome:
+             init_model: GMM | None = None, initial_guess: str = "regression") -> FitOutcome:
     """SEDS at a fixed ``K`` (``n_components``) or with ``K`` chosen over ``k_range``.
 
     Parameters
@@ -426,6 +443,8 @@ def fit_seds(X, Xd, attractor, *, n_components: int | None = None, k_range=None,
     init_model : GMM, optional
         Warm start (:func:`warm_start_fit`): one solve from this model, at its ``K``;
         ``n_components``, ``k_range``, ``n_starts`` and ``seed`` are then not used.
+    initial_guess : {"regression", "algorithm1"}
+        How each EM fit becomes a feasible start (:data:`~seds_casadi.init.INITIAL_GUESSES`).
 
     Returns
     -------
@@ -458,7 +477,7 @@ def fit_seds(X, Xd, attractor, *, n_components: int | None = None, k_range=None,
             f"({100 * info['fraction_away_identity']:.1f}% with P = I)")
     common = dict(objective=objective, n_starts=n_starts, seed=seed, margin=margin,
                   encoding=encoding, solver=solver, solver_options=solver_options,
-                  reg_covar=reg_covar, log=log, plan=plan)
+                  reg_covar=reg_covar, log=log, plan=plan, initial_guess=initial_guess)
     if n_components is not None:
         outcome = multistart(X, Xd, attractor, n_components, log_dir=log_dir, n_jobs=n_jobs,
                              **common)
