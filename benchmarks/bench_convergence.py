@@ -134,6 +134,7 @@ def main() -> None:
                     help="regression (the default) and/or algorithm1 (the paper's, the previous default)")
     ap.add_argument("--n-jobs", type=int, default=1)
     ap.add_argument("--tag", default="default", help="results file suffix and docs section")
+    ap.add_argument("--resume", action="store_true", help="keep the cases already in the results file")
     ap.add_argument("--render-only", action="store_true")
     ap.add_argument("--no-write", action="store_true")
     args = ap.parse_args()
@@ -142,9 +143,12 @@ def main() -> None:
         rows = json.loads(path.read_text())
     else:
         todo = cases(args)
-        print(f"{len(todo)} cases", flush=True)
         RESULTS.mkdir(parents=True, exist_ok=True)
-        rows = []
+        rows = json.loads(path.read_text()) if args.resume and path.exists() else []
+        done = {_key(r) for r in rows}
+        todo = [c for c in todo if _key({"case": c[0], "objective": c[2], "K": c[3],
+                                         "encoding": c[4], "initial_guess": c[5]}) not in done]
+        print(f"{len(todo)} cases to run", flush=True)
         for start in range(0, len(todo), args.n_jobs):  # saved as it goes: a long run can be cut
             rows += run_tasks(one_case, todo[start:start + args.n_jobs], args.n_jobs)
             print(json.dumps({k: v for k, v in rows[-1].items() if k != "reason"}), flush=True)
@@ -157,10 +161,15 @@ def main() -> None:
                       f"`python benchmarks/bench_convergence.py {' '.join(_argv())}`\n\n" + body)
 
 
+def _key(row: dict) -> tuple:
+    return (row["case"], row["objective"], row["K"], row["encoding"],
+            row.get("initial_guess", "algorithm1"))
+
+
 def _argv() -> list:
     import sys
 
-    return [a for a in sys.argv[1:] if a not in ("--render-only", "--no-write")]
+    return [a for a in sys.argv[1:] if a not in ("--render-only", "--no-write", "--resume")]
 
 
 if __name__ == "__main__":

@@ -92,3 +92,33 @@ def test_numpy_objective_rejects_unknown_objective():
     m = GMM([1.0], [[0.0, 0.0]], [[[1.0, -1.0], [-1.0, 2.0]]], [0.0])
     with pytest.raises(InputError, match="objective in .* got 'entropy'"):
         numpy_objective(m, [[1.0]], [[0.0]], "entropy")
+
+
+@pytest.mark.parametrize("encoding", ["minors", "cholesky"])
+def test_gauss_newton_hessian_is_the_exact_one_at_zero_residual(encoding):
+    """At data the model reproduces exactly, the dropped residual-curvature term vanishes, so
+    the Gauss-Newton Hessian must equal CasADi's automatic Hessian of the MSE Lagrangian."""
+    from seds_casadi.solve import _Setup
+    from seds_casadi.zoo import random_certified
+
+    rng = np.random.default_rng(4)
+    model = random_certified(2, 2, seed=5)
+    T = 40
+    X = rng.standard_normal((T, 2)) * 3
+    Xd = model.velocity(X)
+    pb = build_problem(2, 2, T, objective="mse", margin=1e-3, encoding=encoding)
+    setup = _Setup.create(pb, X, Xd, model.attractor, model, 1e-3)
+    assert not setup.adjusted  # theta0 is the model itself: zero residual
+    x, pp, lam = pb.nlp["x"], pb.nlp["p"], ca.MX.sym("lam", pb.lbg.size)
+    auto = ca.Function("auto", [x, pp, lam], [ca.hessian(0.7 * pb.nlp["f"] + ca.dot(lam, pb.nlp["g"]),
+                                                         x)[0]])
+    lam_g = rng.standard_normal(pb.lbg.size)
+    H_auto = np.asarray(auto(setup.theta0, setup.p, lam_g))
+    H_gn = np.asarray(pb.gauss_newton[1](setup.theta0, setup.p, 0.7, lam_g))
+    assert float(setup.eval_fg(setup.theta0)[0]) <= 1e-20  # the residual really is zero
+    assert np.abs(H_gn - H_auto).max() <= TOL_EXACT * max(1.0, np.abs(H_auto).max())
+    # away from zero residual they differ: the test above is not comparing a thing to itself
+    theta = setup.theta0 + 0.3 * rng.standard_normal(setup.theta0.size)
+    gap = np.abs(np.asarray(pb.gauss_newton[1](theta, setup.p, 0.7, lam_g))
+                 - np.asarray(auto(theta, setup.p, lam_g))).max()
+    assert gap > 1e3 * TOL_EXACT

@@ -265,3 +265,32 @@ def test_long_solve_logs_a_progress_line_about_every_second():
     elapsed = time.perf_counter() - t0
     assert lines and all("iteration" in ln and "objective" in ln and "violation" in ln for ln in lines)
     assert len(lines) <= elapsed + 1  # about one a second, not one an iteration
+
+
+@pytest.mark.parametrize("objective", ["likelihood", "mse"])
+def test_ipopt_calls_the_supplied_structured_hessian(objective):
+    """The solver is given ``hess_lag`` and calls it (CasADi's own counter), so the exact
+    structured Hessian, not an approximation, drives the default solve."""
+    demos = synthetic_nonlinear(np.array([[2.0, 1.0], [-1.5, 2.0]]), dt=0.02, n_steps=40,
+                                noise=0.01, random_state=2)
+    from seds_casadi.problem import build_problem
+
+    pb = build_problem(2, 2, demos.n_samples, objective=objective)
+    res = solve(demos.X, demos.Xd, demos.target, _guess(demos, 2), objective=objective,
+                problem=pb)
+    built = pb.solver("ipopt")
+    assert built.options["hess_lag"] is pb.hess_lag
+    assert res.timings["n_call_nlp_hess_l"] > 0
+    assert res.timings["n_call_nlp_hess_l"] >= res.iterations - 1
+
+
+def test_three_dimensional_default_encoding_ends_optimal():
+    """d = 3 with the default ("auto" -> Cholesky) ends "optimal"; the minors encoding reached
+    the iteration limit on this kind of problem (docs/benchmarks.md, convergence matrix)."""
+    from seds_casadi.selection import fit_seds
+
+    starts = np.array([[2.0, 1.0, 0.5], [-1.5, 2.0, -1.0], [0.5, -2.0, 1.5]])
+    demos = synthetic_nonlinear(starts, dt=0.02, n_steps=60, noise=0.02, random_state=1)
+    out = fit_seds(demos.X, demos.Xd, demos.target, n_components=3)
+    assert out.result.info["encoding"] == "cholesky"
+    assert out.result.status == "optimal" and out.certified
