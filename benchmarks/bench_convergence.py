@@ -134,6 +134,7 @@ def main() -> None:
                     help="regression (the default) and/or algorithm1 (the paper's, the previous default)")
     ap.add_argument("--n-jobs", type=int, default=1)
     ap.add_argument("--tag", default="default", help="results file suffix and docs section")
+    ap.add_argument("--note", default="", help="a sentence on how the run was made, for the docs")
     ap.add_argument("--resume", action="store_true", help="keep the cases already in the results file")
     ap.add_argument("--render-only", action="store_true")
     ap.add_argument("--no-write", action="store_true")
@@ -158,7 +159,8 @@ def main() -> None:
     if not args.no_write:
         write_section(f"bench_convergence_{args.tag}",
                       f"## Convergence matrix ({args.tag}; benchmarks/bench_convergence.py)\n\n"
-                      f"`python benchmarks/bench_convergence.py {' '.join(_argv())}`\n\n" + body)
+                      f"`python benchmarks/bench_convergence.py {' '.join(_argv())}`\n\n"
+                      + (args.note + "\n\n" if args.note else "") + body)
 
 
 def _key(row: dict) -> tuple:
@@ -169,7 +171,15 @@ def _key(row: dict) -> tuple:
 def _argv() -> list:
     import sys
 
-    return [a for a in sys.argv[1:] if a not in ("--render-only", "--no-write", "--resume")]
+    argv, out, skip = sys.argv[1:], [], False
+    for a in argv:  # the run's own flags, without the rendering ones and the note
+        if skip:
+            skip = False
+        elif a == "--note":
+            skip = True
+        elif a not in ("--render-only", "--no-write", "--resume"):
+            out.append(a)
+    return out
 
 
 if __name__ == "__main__":
