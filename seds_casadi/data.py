@@ -173,11 +173,14 @@ class Demos:
 def preprocess(demos: Demos, subsample: int = 1, trim_speed: float | None = None,
                shift_to_target: bool = False, zero_final_velocity: bool = False,
                velocity: str | None = None, window: int | None = None,
-               order: int | None = None) -> Demos:
+               order: int | None = None, motion_order: int = 1) -> Demos:
     """Apply the optional preprocessing steps, in this order.
 
-    1. ``velocity``: recompute the velocities from the full-rate positions;
-    2. ``subsample``; 3. ``trim_speed``; 4. ``shift_to_target``; 5. ``zero_final_velocity``.
+    1. ``velocity``: recompute the velocities from the full-rate positions (and, for
+    ``motion_order = 2``, the accelerations, by the same method);
+    2. ``subsample``; 3. ``trim_speed``; 4. ``shift_to_target``; 5. ``zero_final_velocity``;
+    6. for ``motion_order = 2``, the state demos ``[x; v]`` with data ``[v; a]``
+    (:func:`seds_casadi.second_order.state_demos`).
 
     Differentiating before subsampling uses every sample; with noisy positions choose
     ``"savgol"`` (a Savitzky-Golay fit smooths and differentiates in one step), since plain
@@ -200,17 +203,32 @@ def preprocess(demos: Demos, subsample: int = 1, trim_speed: float | None = None
     shift_to_target : bool
         Translate each demo so that its last point is the target.
     zero_final_velocity : bool
-        Set each demo's last velocity to zero.
+        Set each demo's last velocity to zero (and, for ``motion_order = 2``, its last
+        acceleration).
+    motion_order : {1, 2}
+        The problem file's ``[data] order``: 2 returns second-order state demos (``2 d``
+        dimensions, target ``[x*; 0]``).  Accelerations are ``numpy.gradient`` of the
+        velocities over the times (the velocities given, or ``"finite-difference"``), or, with
+        ``"savgol"``, the second derivative of the same Savitzky-Golay fit (``order >= 2``).
+        Not to be confused with ``order``, the Savitzky-Golay polynomial order.
     """
+    from .second_order import check_order, state_demos
+
+    motion_order = check_order(motion_order, "motion_order")
     subsample = check_positive_int("subsample", subsample)
     if trim_speed is not None and not (np.isfinite(trim_speed) and trim_speed >= 0):
         raise InputError(f"Expected trim_speed >= 0, got {trim_speed!r}")
     window, order = _check_velocity_options(velocity, window, order)
-    out = []
+    if motion_order == 2 and velocity == "savgol" and order < 2:
+        raise InputError(f"Expected a Savitzky-Golay order >= 2 for accelerations (motion order 2), "
+                         f"got {order}")
+    out, accs = [], []
     for i, demo in enumerate(demos.demos):
         if velocity is not None:
             demo = _differentiate(demo, velocity, window, order, f"Demo {i} of {demos.name!r}")
+        acc = _accelerate(demo, velocity, window, order) if motion_order == 2 else demo.velocities
         pos, vel, t = demo.positions[::subsample], demo.velocities[::subsample], demo.times[::subsample]
+        acc = acc[::subsample]
         if trim_speed is not None:
             moving = np.flatnonzero(np.linalg.norm(vel, axis=1) >= trim_speed)
             if moving.size < 2:
@@ -219,14 +237,26 @@ def preprocess(demos: Demos, subsample: int = 1, trim_speed: float | None = None
                     f"trim_speed={trim_speed}"
                 )
             sl = slice(moving[0], moving[-1] + 1)
-            pos, vel, t = pos[sl], vel[sl], t[sl]
+            pos, vel, t, acc = pos[sl], vel[sl], t[sl], acc[sl]
         if shift_to_target:
             pos = pos - pos[-1] + demos.target
         if zero_final_velocity:
-            vel = vel.copy()
-            vel[-1] = 0.0
+            vel, acc = vel.copy(), acc.copy()
+            vel[-1], acc[-1] = 0.0, 0.0
         out.append(Demo(pos, vel, t))
-    return Demos(tuple(out), demos.target, demos.name, dict(demos.meta))
+        accs.append(acc)
+    result = Demos(tuple(out), demos.target, demos.name, dict(demos.meta))
+    return state_demos(result, accs) if motion_order == 2 else result
+
+
+def _accelerate(demo: Demo, velocity: str | None, window, order) -> np.ndarray:
+    """Accelerations (n_steps, d) of a full-rate demo by the configured differentiation."""
+    if velocity != "savgol":
+        return np.gradient(demo.velocities, demo.times, axis=0)
+    from scipy.signal import savgol_filter
+
+    step = float(np.mean(np.diff(demo.times)))
+    return savgol_filter(demo.positions, window, order, deriv=2, delta=step, axis=0)
 
 
 def _check_velocity_options(velocity, window, order) -> tuple[int | None, int | None]:

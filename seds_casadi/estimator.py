@@ -66,6 +66,12 @@ class SEDS:
     n_jobs : int
         Worker processes for the K sweep or the starts (default 1: serial); results equal
         the serial ones.
+    order : {1, 2}
+        Motion order.  2 learns a second-order SEDS (paper Section V.C): the state is
+        ``[x; v]``, the data ``[v; a]``, the target ``[x*; 0]``, learned as a ``2 d``
+        dimensional SEDS in per-block scaled units (:mod:`seds_casadi.second_order`);
+        ``fit`` then takes position demos, state demos or pooled states, and ``predict``
+        states ``(n, 2 d)``.  A matrix ``lyapunov`` is in user units.
 
     Attributes
     ----------
@@ -82,7 +88,7 @@ class SEDS:
                  lyapunov="identity", lyapunov_solve: str = "joint",
                  solver: str = "ipopt", solver_options: dict | None = None, random_state: int = 0,
                  reg_covar: float = DEFAULT_REG_COVAR, require_certified: bool = True,
-                 verbose: bool = False, n_jobs: int = 1):
+                 verbose: bool = False, n_jobs: int = 1, order: int = 1):
         self.n_components = n_components
         self.objective = objective
         self.k_range = k_range
@@ -98,6 +104,7 @@ class SEDS:
         self.require_certified = require_certified
         self.verbose = verbose
         self.n_jobs = n_jobs
+        self.order = order
 
     # scikit-learn's parameter protocol, without depending on BaseEstimator
     @classmethod
@@ -149,6 +156,9 @@ class SEDS:
         if self.solver_options is not None and not isinstance(self.solver_options, dict):
             raise InputError(f"Expected solver_options as a dict or None, got "
                              f"{type(self.solver_options).__name__}")
+        from .second_order import check_order
+
+        check_order(self.order)
         for name in ("require_certified", "verbose"):
             if not isinstance(getattr(self, name), (bool, np.bool_)):
                 raise InputError(f"Expected {name} as True or False, got {getattr(self, name)!r}")
@@ -175,13 +185,21 @@ class SEDS:
 
         self._check_params()
         demos = X if isinstance(X, Demos) else None
-        if demos is not None:
+        if self.order == 2:
+            from .second_order import state_inputs
+
+            X, Xd, attractor, demos = state_inputs(X, Xd, attractor)
+        if demos is not None and self.order == 1:
+            if demos.meta.get("order") == 2:
+                raise InputError("Expected position demos for order=1, got second-order state demos "
+                                 "([x; v]); use SEDS(order=2)")
             if Xd is not None:
                 raise InputError("Expected Xd=None when X is a Demos container")
             X, Xd = demos.X, demos.Xd
             attractor = demos.target if attractor is None else attractor
         elif Xd is None:
-            raise InputError("Expected Xd (velocities) with X, or a Demos container")
+            raise InputError("Expected Xd (velocities; [v; a] for order 2) with X, or a Demos "
+                             "container")
         X = as_array("X", X, 2, "(n_samples, n_dims)")
         Xd = as_array("Xd", Xd, 2, f"({X.shape[0]}, {X.shape[1]})")
         if Xd.shape != X.shape:
@@ -192,7 +210,10 @@ class SEDS:
         if attractor.shape != (d,):
             raise InputError(f"Expected attractor with shape ({d},), got {attractor.shape}")
         k = None if self.n_components == "bic" else int(self.n_components)
-        outcome = fit_seds(X, Xd, attractor, n_components=k,
+        fit = fit_seds
+        if self.order == 2:
+            from .second_order import fit_states as fit
+        outcome = fit(X, Xd, attractor, n_components=k,
                            k_range=tuple(self.k_range) if k is None else None,
                            objective=self.objective, n_starts=self.n_starts, seed=self.random_state,
                            margin=self.margin, encoding=self.encoding, solver=self.solver,

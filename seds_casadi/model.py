@@ -53,6 +53,11 @@ class GMM:
         The metric ``P`` of the model's Lyapunov function ``V = (xi - xi*)^T P (xi - xi*)``
         (symmetric positive definite); ``None`` is the paper's ``P = I``.  See
         :mod:`seds_casadi.stability`.
+    order : {1, 2}
+        The motion order: 1, the state is the position; 2, the state is ``[x; v]`` (``n_dims =
+        2 d``, positions its first ``d`` coordinates) and the field is ``[xdot; vdot]``
+        (:mod:`seds_casadi.second_order`).  Nothing else depends on it: the model is the same
+        first-order GMM on its ``n_dims`` state.
     """
 
     priors: np.ndarray
@@ -61,6 +66,7 @@ class GMM:
     attractor: np.ndarray
     meta: dict = field(default_factory=dict)
     lyapunov: np.ndarray | None = None
+    order: int = 1
 
     def __post_init__(self):
         priors = as_array("priors", self.priors, 1, "(n_components,)")
@@ -103,6 +109,12 @@ class GMM:
             if np.array_equal(metric, np.eye(d)):
                 metric = None
         object.__setattr__(self, "lyapunov", metric)
+        from .second_order import check_order
+
+        order = check_order(self.order)
+        if order == 2 and d % 2:
+            raise InputError(f"Expected an even state dimension 2 d for order 2 (state [x; v]), got {d}")
+        object.__setattr__(self, "order", order)
         # Freeze validated copies; the dataclass is immutable from here on.
         values = [("priors", priors), ("means", means), ("covariances", cov), ("attractor", attractor)]
         if metric is not None:
@@ -128,6 +140,11 @@ class GMM:
     def n_dims(self) -> int:
         """State dimension ``d``."""
         return self.attractor.shape[0]
+
+    @property
+    def position_dims(self) -> int:
+        """Position dimension: ``n_dims`` for order 1, ``n_dims / 2`` for order 2."""
+        return self.n_dims // self.order
 
     def n_parameters(self, form: str = "likelihood") -> int:
         """Free parameters after eliminating ``mu_xd`` by condition (a).
@@ -285,6 +302,7 @@ class GMM:
         out = {
             "format": MODEL_FORMAT if self.lyapunov is None else MODEL_FORMAT_METRIC,
             "dim": self.n_dims,
+            **({"order": self.order} if self.order != 1 else {}),
             "attractor": self.attractor.tolist(),
             "priors": self.priors.tolist(),
             "means": self.means.tolist(),
@@ -310,7 +328,7 @@ class GMM:
         missing = [k for k in required if k not in data]
         if missing:
             raise ModelFileError(f"{source}: missing field(s) {', '.join(map(repr, missing))}")
-        optional = {"format", "meta"} | ({"lyapunov"} if fmt == MODEL_FORMAT_METRIC else set())
+        optional = {"format", "meta", "order"} | ({"lyapunov"} if fmt == MODEL_FORMAT_METRIC else set())
         unknown = sorted(set(data) - set(required) - optional)
         if unknown:
             raise ModelFileError(f"{source}: unknown field(s) {', '.join(map(repr, unknown))}")
@@ -331,8 +349,9 @@ class GMM:
                 f" got {arrays['attractor'].shape}"
             )
         metric = _metric_field(data.get("lyapunov"), dim, source) if "lyapunov" in data else None
+        order = _order_field(data.get("order", 1), dim, source)
         try:
-            return cls(meta=meta, lyapunov=metric, **arrays)
+            return cls(meta=meta, lyapunov=metric, order=order, **arrays)
         except InputError as exc:
             field_name = next((n for n in required[1:] if n in str(exc)), "model")
             raise ModelFileError(f"{source}: field {field_name!r}: {exc}") from None
@@ -353,6 +372,17 @@ class GMM:
         except (json.JSONDecodeError, ValueError) as exc:
             raise ModelFileError(f"{path}: not valid JSON ({exc})") from None
         return cls.from_dict(data, source=str(path))
+
+
+def _order_field(value, dim: int, source: str) -> int:
+    """The optional ``"order"`` entry (1 or 2; 2 needs an even ``dim``), validated."""
+    if isinstance(value, bool) or value not in (1, 2) or not isinstance(value, int):
+        raise ModelFileError(f"{source}: field 'order': expected 1 or 2 (the motion order), got "
+                             f"{json.dumps(value)[:40]}")
+    if value == 2 and dim % 2:
+        raise ModelFileError(f"{source}: field 'order': expected an even 'dim' (state [x; v]) for "
+                             f"order 2, got dim {dim}")
+    return value
 
 
 def _metric_field(value, dim: int, source: str) -> np.ndarray:

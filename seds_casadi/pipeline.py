@@ -66,7 +66,10 @@ def fit_seds_problem(spec: ProblemSpec, demos, log=quiet, log_dir: Path | None =
     solver = sv["name"]
     options = dict(spec["solver.sqp"] if solver == "sqp" else spec["solver.ipopt"])
     margin = DEFAULT_MARGIN if c["margin"] is None else c["margin"]
-    outcome = fit_seds(demos.X, demos.Xd, demos.target, n_components=m["n_components"],
+    fit = fit_seds
+    if demos.meta.get("order") == 2:  # [data] order = 2: per-block scaled states
+        from .second_order import fit_states as fit
+    outcome = fit(demos.X, demos.Xd, demos.target, n_components=m["n_components"],
                        k_range=m["k_range"], objective=spec["objective"]["kind"],
                        n_starts=m["n_starts"], seed=m["seed"], margin=margin,
                        encoding=c["encoding"], solver=solver, solver_options=options or None,
@@ -142,7 +145,7 @@ def run_problem(problem_path: Path, out_dir, log=quiet, force: bool = False) -> 
             error = {"code": code, "stage": "solve", "message": meta["warning"], "type": "SolverStatus"}
             log(meta["warning"])
         with stage("report"):
-            model = dataclasses.replace(model, meta=meta)
+            model = dataclasses.replace(model, meta=meta, order=demos.meta.get("order", 1))
             record.update(
                 problem=str(problem_path), data={"name": spec.name, "n_demos": len(demos.demos),
                                                  "n_samples": demos.n_samples},

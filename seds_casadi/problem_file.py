@@ -86,6 +86,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "path": Key((str,)),
         "target": Key((list,), None, _float_list),
         "name": Key((str,)),
+        "order": Key((int,), 1, _one_of((1, 2))),
     },
     "data.preprocess": {
         "velocity": Key((str,), None, _one_of(VELOCITY_METHODS)),
@@ -294,7 +295,7 @@ def load_problem_data(spec: ProblemSpec):
             demos = loader(file, target=d["target"])
         if d["target"] is not None and d["source"] == "lasa":
             demos = data_mod.Demos(demos.demos, d["target"], demos.name, dict(demos.meta))
-        demos = data_mod.preprocess(demos, **spec["data.preprocess"])
+        demos = data_mod.preprocess(demos, **spec["data.preprocess"], motion_order=d["order"])
     except InputError as exc:
         raise ProblemFileError(f"{spec.path}: [data]: {exc}") from None
     m = spec["model"]

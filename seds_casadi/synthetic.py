@@ -100,3 +100,44 @@ def synthetic_nonlinear(starts, target=None, dt: float = 0.01, n_steps: int = 40
         vel = f(traj[:, j]) + noise * rng.standard_normal(traj[:, j].shape)
         demos.append(Demo(traj[:, j], vel, t))
     return Demos(tuple(demos), target, "synthetic_nonlinear", {"noise": noise})
+
+
+def synthetic_loop(n_demos: int = 5, duration: float = 3.0, n_steps: int = 301,
+                   advance: float = 0.4, radius: float = 0.1, spread: float = 0.05,
+                   noise: float = 0.0, random_state: int | None = 0) -> Demos:
+    """Demos of a planar self-intersecting loop (one arch of a prolate trochoid) ending at rest
+    at the origin.
+
+    With ``c = advance / (2 pi)`` the path is ``p(th) = [c th - R sin th - advance / 2,
+    R (1 + cos th)]`` for ``th`` from ``-pi`` to ``pi``, run with a minimum-jerk timing over
+    ``duration``, so every demo starts and ends at rest; it crosses itself once because
+    ``R > c``.  Each demo scales ``advance`` and ``R``
+    by ``1 + spread N(0, 1)`` and rotates the path by ``spread`` radians times ``N(0, 1)``
+    about the target.  First-order SEDS cannot follow it: at the crossing the path has two
+    directions (paper Section V.C, Fig. 14).
+
+    Parameters
+    ----------
+    noise : float
+        Standard deviation of Gaussian noise added to the positions (data units, metres).
+
+    Returns
+    -------
+    Demos
+        Positions (n_steps, 2) in metres, finite-difference velocities, target at the origin.
+    """
+    rng = np.random.default_rng(random_state)
+    t = np.linspace(0.0, duration, n_steps)
+    tau = t / duration
+    s = 10 * tau**3 - 15 * tau**4 + 6 * tau**5
+    demos = []
+    for _ in range(n_demos):
+        c, R = advance * (1 + spread * rng.standard_normal()), radius * (1 + spread * rng.standard_normal())
+        angle = spread * rng.standard_normal()
+        th = np.pi * (2 * s - 1)
+        path = np.column_stack([c / (2 * np.pi) * th - R * np.sin(th) - c / 2, R * (1 + np.cos(th))])
+        rot = np.array([[np.cos(angle), -np.sin(angle)], [np.sin(angle), np.cos(angle)]])
+        pos = path @ rot.T + noise * rng.standard_normal(path.shape)
+        demos.append(Demo.from_positions(pos, t))
+    return Demos(tuple(demos), np.zeros(2), "synthetic_loop",
+                 {"duration": duration, "advance": advance, "radius": radius, "noise": noise})

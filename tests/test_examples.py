@@ -53,3 +53,22 @@ def test_learned_metric_example(tmp_path):
          if k in ("identity", "learned")}
     assert e["learned"] < e["identity"]
     assert (tmp_path / "Angle_learned_metric.png").stat().st_size > 10_000
+
+
+LOOP_DTW_BOUND = 0.01  # m per point: the second-order rollouts measured 2 mm, first order 38 mm
+
+
+@pytest.mark.slow
+def test_fig14_second_order_loop_example(tmp_path):
+    """Synthetic Fig. 14: the second-order model reproduces the loop, a first-order one cannot."""
+    lines = run_example("fig14_second_order_loop.py", tmp_path)
+
+    def dtw(label):
+        return float(re.search(r"DTW per point = ([0-9.]+) m", lines[label]).group(1))
+
+    second, first = lines["second order"], lines["first order"]
+    assert second.startswith("certified globally asymptotically stable") and "n_dims = 4" in second
+    assert "loops = 5/5" in second and dtw("second order") < LOOP_DTW_BOUND
+    assert first.startswith("certified") and "n_dims = 2" in first
+    assert "loops = 0/5" in first and dtw("first order") > LOOP_DTW_BOUND
+    assert (tmp_path / "fig14_second_order_loop.png").stat().st_size > 10_000

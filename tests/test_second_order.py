@@ -1,0 +1,220 @@
+"""Second-order SEDS (paper Section V.C): state demos, per-block scaling, model files, rollouts."""
+
+import dataclasses
+import json
+
+import numpy as np
+import pytest
+
+from seds_casadi import second_order as so
+from seds_casadi.cli import main
+from seds_casadi.data import Demo, Demos, preprocess
+from seds_casadi.estimator import SEDS
+from seds_casadi.exceptions import InputError, ModelFileError, ProblemFileError
+from seds_casadi.model import GMM
+from seds_casadi.problem_file import parse_problem
+from seds_casadi.synthetic import synthetic_loop
+from seds_casadi.verify import is_certified, verify
+from tests.test_problem_file import GOOD, write
+from tests.tolerances import TOL_EXACT
+
+
+def _quadratic_demo():
+    t = np.linspace(0.0, 1.0, 21)
+    pos = np.column_stack([t**2, 3 * t - t**2])  # a = (2, -2)
+    return Demo.from_positions(pos, t)
+
+
+# ------------------------------------------------------------------ bad orders
+@pytest.mark.parametrize("order", [0, 3, -1, True, 2.0, "2", None])
+def test_bad_order_is_one_clear_value_error(order):
+    with pytest.raises(ValueError, match="Expected order 1 .* or 2"):
+        so.check_order(order)
+    with pytest.raises(InputError, match="Expected order 1"):
+        SEDS(order=order).fit(synthetic_loop(n_demos=1, n_steps=31))
+
+
+@pytest.mark.parametrize("value, expected", [("3", "expected one of 1, 2, got 3"),
+                                             ("true", "expected an integer, got True"),
+                                             ("2.0", "expected an integer, got 2.0")])
+def test_bad_order_in_a_problem_file_exits_3(tmp_path, capsys, value, expected):
+    path = write(tmp_path, GOOD.replace('shape = "Sine"', f'shape = "Sine"\norder = {value}'))
+    with pytest.raises(ProblemFileError, match=r"\[data\] order: " + expected):
+        parse_problem(path)
+    out = tmp_path / "run"
+    assert main(["solve", str(path), "--out", str(out)]) == 3
+    err = capsys.readouterr().err.strip().splitlines()
+    assert "[data] order" in err[-1] and "Traceback" not in "\n".join(err)
+    assert not out.exists()
+
+
+def test_problem_file_order_2_loads_state_demos(tmp_path):
+    path = write(tmp_path, GOOD.replace('shape = "Sine"', 'shape = "Sine"\norder = 2'))
+    spec = parse_problem(path)
+    assert spec["data"]["order"] == 2
+    from seds_casadi.problem_file import load_problem_data
+
+    demos = load_problem_data(spec)
+    assert demos.n_dims == 4 and demos.meta["order"] == 2
+    np.testing.assert_array_equal(demos.target, [0.0, 0.0, 0.0, 0.0])
+    assert parse_problem(write(tmp_path, GOOD, "g.toml"))["data"]["order"] == 1
+
+
+# ------------------------------------------------------------------ state demos
+def test_state_demos_stack_position_velocity_and_acceleration():
+    demo = _quadratic_demo()
+    demos = so.state_demos(Demos((demo,), np.array([1.0, 2.0])))
+    state = demos.demos[0]
+    assert demos.n_dims == 4 and demos.meta["position_dims"] == 2
+    np.testing.assert_array_equal(demos.target, [1.0, 2.0, 0.0, 0.0])
+    np.testing.assert_array_equal(state.positions[:, :2], demo.positions)
+    np.testing.assert_array_equal(state.positions[:, 2:], demo.velocities)
+    np.testing.assert_array_equal(state.velocities[:, :2], demo.velocities)
+    # central differences are exact for quadratics away from the ends
+    np.testing.assert_allclose(state.velocities[2:-2, 2:], np.tile([2.0, -2.0], (17, 1)), atol=1e-9)
+    with pytest.raises(InputError, match="already hold"):
+        so.state_demos(demos)
+
+
+def test_preprocess_order_2_differentiates_before_subsampling_and_trims_by_speed():
+    t = np.linspace(0.0, 2.0, 201)
+    pos = np.column_stack([t**3, -0.5 * t**3])  # a = (6 t, -3 t)
+    demos = Demos((Demo.from_positions(pos, t),), np.zeros(2))
+    out = preprocess(demos, velocity="savgol", window=11, subsample=4, trim_speed=1e-3,
+                     zero_final_velocity=True, motion_order=2)
+    state = out.demos[0]
+    assert out.n_dims == 4 and out.meta["order"] == 2
+    keep = np.flatnonzero(np.linalg.norm(3 * t[::4, None]**2 * [1.0, -0.5], axis=1) >= 1e-3)
+    np.testing.assert_allclose(state.times, t[::4][keep[0]:keep[-1] + 1], atol=TOL_EXACT)
+    # a cubic Savitzky-Golay fit differentiates a cubic exactly, twice
+    acc = state.velocities[:-1, 2:]
+    np.testing.assert_allclose(acc, 6 * state.times[:-1, None] * [1.0, -0.5], atol=1e-8)
+    np.testing.assert_array_equal(state.velocities[-1], 0.0)
+    np.testing.assert_array_equal(state.positions[-1, 2:], 0.0)
+    with pytest.raises(InputError, match="order >= 2 for accelerations"):
+        preprocess(demos, velocity="savgol", window=11, order=1, motion_order=2)
+    with pytest.raises(InputError, match="Expected motion_order 1"):
+        preprocess(demos, motion_order=3)
+
+
+# ------------------------------------------------------------------ scaling
+def _scaled_model():
+    """K = 1, P = I certified in scaled units: A = [[-0.2, 1], [-1, -0.3]] on a 2-D state."""
+    A = np.array([[-0.2, 1.0], [-1.0, -0.3]])
+    Sx = np.array([[1.0, 0.2], [0.2, 0.5]])
+    cov = np.block([[Sx, Sx @ A.T], [A @ Sx, A @ Sx @ A.T + 0.1 * np.eye(2)]])
+    return GMM([1.0], [[0.3, -0.1, *(A @ [0.3, -0.1])]], [cov], [0.0, 0.0])
+
+
+def test_block_scaling_maps_the_certificate_and_the_field_to_user_units():
+    scaled = _scaled_model()
+    sc = so.BlockScaling(np.array([2.0, 0.0]), np.array([0.05, 3.0]))  # x in m, v in m/s
+    user = sc.model_to_user(scaled)
+    S = np.diag(sc.scale)
+    expected_P = np.linalg.inv(S) @ np.linalg.inv(S)
+    np.testing.assert_allclose(user.metric, expected_P * 2 / np.trace(expected_P), rtol=TOL_EXACT)
+    Z = np.random.default_rng(0).standard_normal((50, 2))
+    X = Z * sc.scale + sc.center
+    np.testing.assert_allclose(user.velocity(X), scaled.velocity(Z) * sc.scale, rtol=1e-8, atol=1e-12)
+    assert is_certified(scaled, margin=0.1) and is_certified(user, margin=0.1)
+    # the same field with P = I in user units is not certified: the metric is what maps over
+    assert not is_certified(dataclasses.replace(user, lyapunov=None), margin=0.0)
+    P = np.array([[2.0, 0.1], [0.1, 1.0]])
+    np.testing.assert_allclose(sc.metric_to_scaled(P), so.BlockScaling(sc.center, sc.scale)
+                               .metric_to_scaled(P), rtol=TOL_EXACT)
+
+
+def test_block_scaling_from_data_is_one_scalar_per_block():
+    demos = so.state_demos(synthetic_loop(n_demos=2, n_steps=61))
+    sc = so.BlockScaling.from_data(demos.X, demos.target)
+    x, v = demos.X[:, :2], demos.X[:, 2:]
+    assert np.allclose(sc.scale[:2], np.sqrt(np.mean(np.sum(x**2, axis=1)) / 2))
+    assert np.allclose(sc.scale[2:], np.sqrt(np.mean(np.sum(v**2, axis=1)) / 2))
+    Z, Zd = sc.data(demos.X, demos.Xd)
+    assert np.allclose(np.sqrt(np.mean(np.sum(Z[:, :2]**2, axis=1)) / 2), 1.0)
+    assert np.allclose(np.sqrt(np.mean(np.sum(Z[:, 2:]**2, axis=1)) / 2), 1.0)
+
+
+# ------------------------------------------------------------------ model files
+def test_model_file_order_field_round_trip_and_old_files(tmp_path):
+    model = dataclasses.replace(_scaled_model(), order=2)
+    model.save(tmp_path / "m.json")
+    data = json.loads((tmp_path / "m.json").read_text())
+    assert data["order"] == 2 and data["format"] == "seds-casadi/model@1"
+    back = GMM.load(tmp_path / "m.json")
+    assert back.order == 2 and back.position_dims == 1
+    del data["order"]
+    assert GMM.from_dict(data).order == 1 and "order" not in GMM.from_dict(data).to_dict()
+    for bad in (3, True, "2", 2.5):
+        with pytest.raises(ModelFileError, match="field 'order': expected 1 or 2"):
+            GMM.from_dict(dict(data, order=bad))
+    odd = GMM([1.0], [[0.0, 0.0]], [np.eye(2)], [0.0]).to_dict()
+    with pytest.raises(ModelFileError, match="even 'dim'"):
+        GMM.from_dict(dict(odd, order=2))
+
+
+# ------------------------------------------------------------------ rollouts, loops
+def test_rollout_states_start_from_x0_v0_and_positions_are_the_first_half():
+    model = dataclasses.replace(_scaled_model(), order=2)
+    result = so.rollout_states(model, [[1.0], [-1.0]], [[0.0], [2.0]], dt=0.01, max_time=5.0)
+    np.testing.assert_array_equal(result.trajectories[1][0], [-1.0, 2.0])
+    assert so.positions(result.trajectories[0]).shape[1] == 1
+    with pytest.raises(InputError, match="x0 and v0"):
+        so.rollout_states(model, [[1.0]], [[0.0, 1.0]])
+
+
+def test_self_crossings_counts_loops():
+    th = np.linspace(-np.pi, np.pi, 400)
+    loop = np.column_stack([0.4 / (2 * np.pi) * th - 0.1 * np.sin(th), 0.1 * (1 + np.cos(th))])
+    assert so.self_crossings(loop) == 1
+    assert so.self_crossings(np.column_stack([th, th**2])) == 0
+    assert so.self_crossings(np.column_stack([np.sin(2 * th + 0.6), np.sin(th + 0.3)])) == 1  # an 8
+    demo = synthetic_loop(n_demos=1).demos[0]
+    assert so.self_crossings(demo.positions) == 1
+
+
+def test_estimator_order_2_refuses_inconsistent_inputs():
+    states = so.state_demos(synthetic_loop(n_demos=1, n_steps=31))
+    with pytest.raises(InputError, match="use SEDS\\(order=2\\)"):
+        SEDS().fit(states)
+    with pytest.raises(InputError, match="odd number of columns"):
+        SEDS(order=2).fit(np.zeros((10, 3)), np.zeros((10, 3)))
+    with pytest.raises(InputError, match="zero velocity part"):
+        SEDS(order=2).fit(states.X, states.Xd, attractor=[0.0, 0.0, 1.0, 0.0])
+
+
+def _damped_oscillator_demos():
+    """Position demos of ``a = -4 x - 1.5 v`` in the plane (a spiral into the origin, at rest)."""
+    from scipy.linalg import expm
+
+    A = np.block([[np.zeros((2, 2)), np.eye(2)], [-4.0 * np.eye(2), -1.5 * np.eye(2)]])
+    t = np.linspace(0.0, 6.0, 61)
+    demos = []
+    for x0 in ([1.0, 0.5], [-0.8, 1.0], [0.3, -1.0]):
+        states = np.array([expm(A * ti) @ np.array([*x0, 0.0, 0.0]) for ti in t])
+        demos.append(Demo(states[:, :2], states[:, 2:], t))
+    return Demos(tuple(demos), np.zeros(2), "oscillator")
+
+
+@pytest.mark.slow
+def test_second_order_fit_is_verified_as_the_2d_field_in_user_units(tmp_path):
+    demos = _damped_oscillator_demos()
+    est = SEDS(order=2, n_components=1, solver_options={"max_iter": 100}).fit(demos)
+    model, report = est.model_, est.verification_
+    assert model.order == 2 and model.n_dims == 4 and model.position_dims == 2
+    assert report.certified and report.attractor.shape == (4,)
+    np.testing.assert_array_equal(model.attractor, np.zeros(4))
+    # P = I in the per-block scaled state is S^-2 in user units: verify checks that P
+    scale = np.array(model.meta["state_scale"])
+    P = np.diag(1 / scale**2)
+    np.testing.assert_allclose(model.metric, P * 4 / np.trace(P), rtol=1e-9)
+    assert est.predict(np.zeros((3, 4))).shape == (3, 4)
+    model.save(tmp_path / "m.json")
+    again = verify(GMM.load(tmp_path / "m.json"), so.state_demos(demos))
+    assert again.certified and again.statement == report.statement
+    # rollouts from (x0, v0 = 0) follow the demos' positions
+    x0 = np.array([d.positions[0] for d in demos.demos])
+    result = so.rollout_states(model, x0, dt=0.01, max_time=6.0)
+    scores = so.reproduction_scores([so.positions(tr) for tr in result.trajectories],
+                                    result.times, demos)
+    assert scores["dtw_per_point"] < 0.05  # m per point, on paths about 1 m long
