@@ -133,7 +133,11 @@ def render(rows: list[dict]) -> str:
         "(`metrics.dtw_distance`) between a rollout's positions read at the demo's times and the "
         "demo, divided by its number of points, averaged over the 5 demos; a rollout makes the "
         "loop when its path crosses itself (`second_order.self_crossings`). `certified` is the "
-        "verification of the 4-D field in user units with the model's own P.",
+        "verification of the 4-D field in user units with the model's own P. Fit times were "
+        "taken on the shared machine while other jobs ran (load about 4 per core): read them "
+        "as upper bounds. Every trial is one start (EM seed 0); joint against per-block "
+        "scaling with a learned P (12.8 against 1.9 mm) differ by scales of 0.181 against "
+        "0.188, so that gap shows how sensitive this nonconvex fit is, not a merit of either.",
         table(cols, body), away_table()])
 
 
