@@ -218,3 +218,31 @@ def test_second_order_fit_is_verified_as_the_2d_field_in_user_units(tmp_path):
     scores = so.reproduction_scores([so.positions(tr) for tr in result.trajectories],
                                     result.times, demos)
     assert scores["dtw_per_point"] < 0.05  # m per point, on paths about 1 m long
+
+
+@pytest.mark.slow
+def test_problem_file_order_2_solves_through_the_cli(tmp_path):
+    demos = _damped_oscillator_demos()
+    arrays = {}
+    for i, demo in enumerate(demos.demos):
+        arrays[f"pos_{i}"], arrays[f"t_{i}"] = demo.positions, demo.times
+    np.savez(tmp_path / "osc.npz", **arrays, target=np.zeros(2))
+    problem = write(tmp_path, """
+        [data]
+        source = "npz"
+        path = "osc.npz"
+        order = 2
+        [model]
+        n_components = 1
+        [objective]
+        kind = "likelihood"
+        [solver.ipopt]
+        max_iter = 60
+        """)
+    out = tmp_path / "run"
+    # 2: the 60-iteration limit may stop the solver; its best feasible model is still written
+    assert main(["solve", str(problem), "--out", str(out), "--quiet"]) in (0, 2)
+    model = json.loads((out / "model.json").read_text())
+    verdict = json.loads((out / "verify.json").read_text())
+    assert model["order"] == 2 and model["dim"] == 4 and model["meta"]["state_scaling"] == "blocks"
+    assert verdict["certified"] and len(verdict["attractor"]) == 4
