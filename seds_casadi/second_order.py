@@ -167,6 +167,19 @@ class BlockScaling:
 
         return normalize_metric(P * np.outer(self.scale, self.scale))
 
+    def model_to_scaled(self, model: GMM) -> GMM:
+        """A user-unit model in the fit's coordinates (the inverse of :meth:`model_to_user`),
+        with ``P = S P_user S``; e.g. a warm start's initial model."""
+        D = model.n_dims
+        s = 1.0 / np.concatenate([self.scale, self.scale])
+        means = model.means.copy()
+        means[:, :D] -= self.center
+        cov = model.covariances * np.outer(s, s)[None]
+        cov = 0.5 * (cov + np.transpose(cov, (0, 2, 1)))
+        P = None if model.lyapunov is None else self.metric_to_scaled(model.lyapunov)
+        return GMM(model.priors, means * s, cov, (model.attractor - self.center) / self.scale,
+                   dict(model.meta), P)
+
     def model_to_user(self, model: GMM) -> GMM:
         """A model fitted on :meth:`data` in user units, with ``P_user = S^-1 P S^-1``."""
         from .stability import normalize_metric

@@ -119,9 +119,10 @@ def test_block_scaling_maps_the_certificate_and_the_field_to_user_units():
     assert is_certified(scaled, margin=0.1) and is_certified(user, margin=0.1)
     # the same field with P = I in user units is not certified: the metric is what maps over
     assert not is_certified(dataclasses.replace(user, lyapunov=None), margin=0.0)
-    P = np.array([[2.0, 0.1], [0.1, 1.0]])
-    np.testing.assert_allclose(sc.metric_to_scaled(P), so.BlockScaling(sc.center, sc.scale)
-                               .metric_to_scaled(P), rtol=TOL_EXACT)
+    back = sc.model_to_scaled(user)
+    np.testing.assert_allclose(back.means, scaled.means, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(back.covariances, scaled.covariances, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(back.metric, np.eye(2), atol=TOL_EXACT)  # P = I, as it was fitted
 
 
 def test_block_scaling_from_data_is_one_scalar_per_block():
