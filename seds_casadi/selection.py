@@ -43,7 +43,6 @@ from .problem import DEFAULT_DELTA, build_problem
 from .solve import DEFAULT_MARGIN, SolveResult, solve
 from .stability import (
     LYAPUNOV_CHOICES,
-    START_CLEARANCE,
     check_metric,
     condition_number,
     fraction_away,
@@ -250,9 +249,7 @@ def run_start(task: StartTask) -> tuple[SolveResult | None, str | None]:
         em = fit_em(X, Xd, task.n_components, attractor=task.attractor, random_state=task.seed,
                     reg_covar=task.reg_covar)
         rate = Scaling.from_data(X, Xd, task.attractor).rate
-        # the default start clears Ipopt's bound push; Algorithm 1 stays the paper's
-        clearance = START_CLEARANCE if task.initial_guess == "regression" else 0.0
-        headroom = start_headroom(DEFAULT_DELTA, d, task.metric, clearance) / rate
+        headroom = start_headroom(DEFAULT_DELTA, d, task.metric) / rate
         initial = initial_guess(em, X, Xd, task.attractor, task.margin, task.metric, headroom,
                                 task.initial_guess)
         with warnings.catch_warnings():

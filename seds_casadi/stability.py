@@ -230,26 +230,15 @@ def project_component(A: np.ndarray, P: np.ndarray | None, rate: float) -> np.nd
     return np.linalg.solve(R.T, (sym + skew) @ R.T)
 
 
-START_CLEARANCE = 1e-2
-"""How far above the minors' floor the default start puts them: Ipopt's ``bound_push``.
-
-Ipopt starts each slack at least ``bound_push max(1, |delta|)`` above its bound, so a start
-with minors closer than that begins infeasible in the slacks.  With minors at ``2 delta`` the
-constrained-regression start ended "Infeasible_Problem_Detected" on 6 of 159 LASA likelihood
-fits (K = 1..10); with this clearance those fits ended "optimal" in fewer iterations."""
-
-
-def start_headroom(delta: float, d: int, P: np.ndarray | None = None,
-                   clearance: float = 0.0) -> float:
+def start_headroom(delta: float, d: int, P: np.ndarray | None = None) -> float:
     """Extra rate (scaled units) that puts every leading minor of ``-(P A + A^T P) - m P`` at
-    ``>= 2 (delta + clearance)`` when the condition holds with margin ``m + headroom``.
+    ``>= 2 delta`` when the condition holds with margin ``m + headroom``.
 
     Then the matrix is ``>= h P >= h lambda_min(P) I``, so its ``j``-th minor is at least
-    ``(h lambda_min(P))^j``; ``h = max_j (2 (delta + clearance))^(1/j) / lambda_min(P)``.
+    ``(h lambda_min(P))^j``; ``h = max_j (2 delta)^(1/j) / lambda_min(P)``.
     """
     lam = 1.0 if P is None else float(np.linalg.eigvalsh(normalize_metric(P))[0])
-    floor = 2.0 * (delta + clearance)
-    return max(floor ** (1.0 / j) for j in range(1, d + 1)) / lam
+    return max((2.0 * delta) ** (1.0 / j) for j in range(1, d + 1)) / lam
 
 
 # ----------------------------------------------------------------- encodings (numpy or SX)
