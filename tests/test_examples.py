@@ -53,3 +53,29 @@ def test_learned_metric_example(tmp_path):
          if k in ("identity", "learned")}
     assert e["learned"] < e["identity"]
     assert (tmp_path / "Angle_learned_metric.png").stat().st_size > 10_000
+
+
+@pytest.mark.slow
+def test_fig3_gmr_gpr_seds_example(tmp_path):
+    lines = run_example("fig3_gmr_gpr_seds.py", "Angle", tmp_path)
+    assert lines["SEDS-Likelihood"].startswith("certified globally asymptotically stable (Theorem 1)")
+    assert lines["GMR (EM only)"].startswith("not certified: Theorem 1 fails")
+    assert lines["GPR"].startswith("not certified (a plain vector field has no Theorem 1 certificate)")
+    assert (tmp_path / "fig3_Angle_gmr_gpr_seds.png").stat().st_size > 10_000
+
+
+@pytest.mark.slow
+def test_fig6_likelihood_vs_mse_example(tmp_path):
+    lines = run_example("fig6_likelihood_vs_mse.py", "--k", "3", "--out", tmp_path, "Sine")
+    for label in ("Sine SEDS-Likelihood", "Sine SEDS-MSE"):
+        assert lines[label].startswith("certified globally asymptotically stable (Theorem 1)")
+    assert (tmp_path / "fig6_likelihood_vs_mse.png").stat().st_size > 10_000
+
+
+@pytest.mark.slow
+def test_fig15_multi_models_example(tmp_path):
+    lines = run_example("fig15_multi_models.py", "--out", tmp_path, "Multi_Models_2")
+    assert lines["Multi_Models_2"].startswith("certified globally asymptotically stable (Theorem 1)")
+    assert "2 routes" in lines["Multi_Models_2"]
+    assert "demo starts reaching the target 7/7" in lines["Multi_Models_2"]
+    assert (tmp_path / "fig15_multi_models.png").stat().st_size > 10_000
