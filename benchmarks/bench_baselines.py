@@ -180,12 +180,14 @@ def main():
     ap.add_argument("--gpr-max-points", type=int, default=DEFAULT_MAX_POINTS)
     ap.add_argument("--render-only", action="store_true")
     ap.add_argument("--no-write", action="store_true")
+    ap.add_argument("--note", default="", help="a sentence added to the section (e.g. the load)")
     args = ap.parse_args()
     tag = "_".join(args.objectives) + ("" if args.k == "6" else "_bic")
     path = RESULTS / f"bench_baselines_{tag}.json"
     if not args.render_only:
         run(args.shapes or lasa_names(), args.objectives, args.k, args.gpr_max_points, path)
     text = render(path, args.objectives, args.k, args.gpr_max_points)
+    text += f"\n\n- Note: {args.note}" if args.note else ""
     print(text)
     if not args.no_write:
         write_section(f"bench_baselines_{tag}", text)

@@ -113,10 +113,11 @@ def main():
     ap.add_argument("--configs", nargs="+", default=list(CONFIGS), choices=list(CONFIGS))
     ap.add_argument("--render-only", action="store_true")
     ap.add_argument("--no-write", action="store_true")
+    ap.add_argument("--note", default="", help="a sentence added to the section (e.g. the load)")
     args = ap.parse_args()
     if not args.render_only:
         run(args.shapes, args.configs)
-    text = render()
+    text = render() + (f"\n- Note: {args.note}" if args.note else "")
     print(text)
     if not args.no_write:
         write_section("bench_multi_models", text)
