@@ -83,9 +83,10 @@ class GPRBaseline(BaseEstimator, RegressorMixin):
         X, Xd, attractor = _inputs(X, Xd, attractor)
         max_points = check_positive_int("max_points", self.max_points, 2)
         restarts = check_positive_int("n_restarts_optimizer", self.n_restarts_optimizer, 0)
+        seed = check_positive_int("random_state", self.random_state, 0)
         idx = _even_subsample(X.shape[0], max_points)
         Xt, Yt = X[idx], Xd[idx]
-        fits = [_fit_one(Xt, Yt[:, j], restarts, self.random_state) for j in range(X.shape[1])]
+        fits = [_fit_one(Xt, Yt[:, j], restarts, seed) for j in range(X.shape[1])]
         self.regressors_ = [reg for reg, _ in fits]
         self.fit_notes_ = [f"output {j}: {note}" for j, (_, notes) in enumerate(fits) for note in notes]
         self.n_features_in_ = X.shape[1]

@@ -77,6 +77,8 @@ def test_gpr_follows_the_estimator_contract():
         est.fit(DEMOS.X)
     with pytest.raises(InputError, match="max_points"):
         GPRBaseline(max_points=0).fit(DEMOS)
+    with pytest.raises(InputError, match="random_state"):
+        GPRBaseline(random_state=-1).fit(DEMOS)
     fitted = GPRBaseline(max_points=30).fit(DEMOS.X, DEMOS.Xd)
     assert fitted.attractor_ is None and fitted.n_dims == 2
     with pytest.raises(InputError, match=r"shape \(n_samples, 2\)"):
