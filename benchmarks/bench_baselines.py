@@ -14,6 +14,9 @@ BIC) and gives GMR the same K, as the paper's Table II does.
 
 Usage: python benchmarks/bench_baselines.py [--shapes Angle Sine] [--k 6|bic]
        [--objectives likelihood mse] [--gpr-max-points 1000] [--render-only] [--no-write]
+
+The SEDS fits use the paper's Algorithm 1 start (``initial_guess="algorithm1"``), the
+default when the published tables were measured; bench_convergence.py measures the default start.
 """
 
 from __future__ import annotations
@@ -62,7 +65,8 @@ def seds(demos, objective: str, k) -> tuple[dict, int]:
     t0 = time.perf_counter()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", SolverWarning)
-        out = fit_seds(demos.X, demos.Xd, demos.target, objective=objective, **kwargs)
+        out = fit_seds(demos.X, demos.Xd, demos.target, objective=objective,
+                       initial_guess="algorithm1", **kwargs)  # as published: the paper's start
     train = time.perf_counter() - t0
     model = out.result.model
     res = evidence(model, demos, train, parameter_count(model.n_components, 2, objective))

@@ -9,6 +9,9 @@ each with P = I and with a learned Lyapunov metric (lyapunov="learned", joint).
 
 Usage: python benchmarks/bench_multi_models.py [--shapes Multi_Models_1 ...]
        [--configs likelihood_identity ...] [--render-only] [--no-write]
+
+The SEDS fits use the paper's Algorithm 1 start (``initial_guess="algorithm1"``), the
+default when the published tables were measured; bench_convergence.py measures the default start.
 """
 
 from __future__ import annotations
@@ -45,7 +48,8 @@ def one(demos, **kwargs) -> dict:
     t0 = time.perf_counter()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", SolverWarning)
-        out = fit_seds(demos.X, demos.Xd, demos.target, k_range=(1, 10), **kwargs)
+        out = fit_seds(demos.X, demos.Xd, demos.target, k_range=(1, 10),
+                       initial_guess="algorithm1", **kwargs)  # as published: the paper's start
     wall = time.perf_counter() - t0
     model = out.result.model
     rep = verify(model, demos, margin=DEFAULT_MARGIN)

@@ -10,6 +10,9 @@ of the 5 rollouts cross themselves (make the loop), and the largest final distan
 target.  A first-order SEDS on the positions is the baseline row.
 
 Usage: python benchmarks/bench_second_order.py [--trials NAME ...] [--render-only] [--no-write]
+
+The SEDS fits use the paper's Algorithm 1 start (``initial_guess="algorithm1"``), the
+default when the published tables were measured; bench_convergence.py measures the default start.
 """
 
 from __future__ import annotations
@@ -94,10 +97,12 @@ def run_trial(name: str) -> dict:
         warnings.simplefilter("ignore", SolverWarning)
         if order == 2:
             outcome = so.fit_states(state_demos.X, state_demos.Xd, state_demos.target,
-                                    scaling=scaling, solver_options=solver_options, **options)
+                                    scaling=scaling, solver_options=solver_options,
+                                    initial_guess="algorithm1", **options)  # as published
             model = outcome.result.model
         else:
-            est = SEDS(require_certified=False, solver_options=solver_options, **options)
+            est = SEDS(require_certified=False, solver_options=solver_options,
+                       initial_guess="algorithm1", **options)
             outcome, model = est.fit(pos_demos).fit_outcome_, est.model_
     wall = time.perf_counter() - t0
     report = verify(model, state_demos if order == 2 else pos_demos, margin=DEFAULT_MARGIN)

@@ -8,6 +8,9 @@ problem size; the fresh fit pays it, the warm fit reuses it).  Accuracy: eq. 23 
 demos (1-4) and the new ones (5-7).
 
 Usage: python benchmarks/bench_warm_start.py [--shapes A B ..] [--no-write]
+
+The SEDS fits use the paper's Algorithm 1 start (``initial_guess="algorithm1"``), the
+default when the published tables were measured; bench_convergence.py measures the default start.
 """
 
 from __future__ import annotations
@@ -29,8 +32,9 @@ def one_shape(shape: str) -> list:
     demos = protocol_p1(load_lasa(shape))
     old = Demos(demos.demos[:N_OLD], demos.target, "old")
     new = Demos(demos.demos[N_OLD:], demos.target, "new")
-    previous = fit_seds(old.X, old.Xd, old.target, n_components=K).result.model
-    fresh = fit_seds(demos.X, demos.Xd, demos.target, n_components=K)
+    previous = fit_seds(old.X, old.Xd, old.target, n_components=K,
+                        initial_guess="algorithm1").result.model  # as published
+    fresh = fit_seds(demos.X, demos.Xd, demos.target, n_components=K, initial_guess="algorithm1")
     warm = fit_seds(demos.X, demos.Xd, demos.target, init_model=previous)
 
     def score(model, part):
