@@ -91,8 +91,9 @@ def render(rows: list) -> str:
              "Solve_Succeeded; \"refused\" is a documented refusal (K above the number of "
              "samples); anything else is listed below with its cause.", ""]
     groups = {}
+    n_lasa = len({r["case"] for r in rows if not r["case"].startswith("synthetic")})
     for r in rows:
-        kind = "LASA (30 shapes)" if not r["case"].startswith("synthetic") else "synthetic 3-D/4-D"
+        kind = f"LASA ({n_lasa} shapes)" if not r["case"].startswith("synthetic") else "synthetic 3-D/4-D"
         groups.setdefault((r["objective"], kind, r["encoding"], r.get("initial_guess", "algorithm1")),
                           []).append(r)
     summary_rows = []
