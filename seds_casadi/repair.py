@@ -156,7 +156,7 @@ def repair(model: GMM, margin: float = 0.0, max_change: float = DEFAULT_MAX_CHAN
     meta = {key: value for key, value in model.meta.items() if key != "verification"}
     meta["repair"] = {"margin": float(margin), "largest_change": largest, "max_change": float(max_change),
                       "projected": [r["k"] for r in table if r["projected"]]}
-    repaired = GMM(model.priors, means, covs, xs, meta=meta, lyapunov=P)
+    repaired = GMM(model.priors, means, covs, xs, meta=meta, lyapunov=P, order=model.order)
     for row, rate in zip(table, rate_bounds(repaired.linear_systems()[0], P)[0], strict=True):
         row["rate_after"] = float(rate)
     data = {}

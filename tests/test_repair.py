@@ -102,3 +102,10 @@ def test_bad_arguments_are_refused():
         repair(random_certified(1, 2), -1.0)
     with pytest.raises(InputError, match="Expected demos with 3 dimensions"):
         repair(random_certified(1, 3), 0.0, demos=demos_near(random_certified(1, 2)))
+
+
+def test_repair_keeps_the_motion_order():
+    import dataclasses
+
+    model = dataclasses.replace(random_certified(2, 4, seed=3), order=2)
+    assert repair(model, margin=0.1).model.order == 2
