@@ -25,6 +25,7 @@ import numpy as np
 from _common import ROOT, header, table, write_section
 from seds_casadi.data import lasa_names, load_lasa, protocol_p1
 from seds_casadi.exceptions import InputError
+from seds_casadi.metrics import eq23
 from seds_casadi.selection import StartsFailed, fit_seds, run_tasks
 from seds_casadi.synthetic import synthetic_nonlinear
 
@@ -66,6 +67,7 @@ def one_case(args) -> dict:
         row.update(status="start_failed", reason=str(exc), wall_s=time.perf_counter() - t0)
         return row
     res = out.result
+    row["eq23"] = float(eq23(demos.Xd, res.model.velocity(demos.X)))
     row.update(status=res.status, raw=res.raw_status, iters=int(res.iterations),
                wall_s=time.perf_counter() - t0, certified=bool(out.certified),
                solve_s=float(res.timings.get("solve_s", float("nan"))),
@@ -111,6 +113,10 @@ def render(rows: list) -> str:
     parts.append(table(["objective", "cases", "encoding", "initial guess", "K", "n", "optimal",
                         "refused",
                         "other", "median iterations", "median solve (s)"], summary_rows))
+    guesses = sorted({r.get("initial_guess", "algorithm1") for r in rows})
+    if len({r["K"] for r in rows}) == 1 and len(guesses) > 1:
+        parts += ["", "Per case, side by side (status / iterations / solve s / eq. 23):", "",
+                  per_case(rows, guesses)]
     others = [r for r in rows if r["status"] not in ("optimal", "refused")]
     parts += ["", f"Cases that did not end \"optimal\" ({len(others)}):", ""]
     if others:
@@ -121,6 +127,20 @@ def render(rows: list) -> str:
                              r.get("raw", r.get("reason", ""))[:80], r.get("iters", "-"),
                              r.get("certified", "-")] for r in others]))
     return "\n".join(parts)
+
+
+def per_case(rows: list, guesses: list) -> str:
+    """One row per (case, objective), one column per initial guess."""
+    by = {}
+    for r in rows:
+        by.setdefault((r["case"], r["objective"]), {})[r.get("initial_guess", "algorithm1")] = r
+
+    def cell(r):
+        if r is None or "iters" not in r:
+            return "-" if r is None else r["status"]
+        return f"{r['status']} / {r['iters']} / {r['solve_s']:.2f} / {r['eq23']:.3f}"
+    return table(["case", "objective", *guesses],
+                 [[c, o, *(cell(g.get(x)) for x in guesses)] for (c, o), g in sorted(by.items())])
 
 
 def main() -> None:

@@ -18,10 +18,10 @@ DEFAULT_REG_COVAR = 1e-6  # relative to the data variance, see fit_em
 INITIAL_GUESSES = ("regression", "algorithm1")
 """How an EM fit becomes a feasible start: ``"regression"`` (default), a constrained
 regression of each ``A_k`` through the target (:func:`~seds_casadi.init.project`), or the
-paper's Algorithm 1 (:func:`~seds_casadi.init.stabilize`, ``P = I`` only).  Measured on 10
-LASA shapes at K = 6 (SEDS-Likelihood): median 32 iterations against 115, and a lower
-objective on every shape (docs/benchmarks.md, convergence section;
-Algorithm 1 stays available to reproduce the paper)."""
+paper's Algorithm 1 (:func:`~seds_casadi.init.stabilize`, ``P = I`` only).  Measured on the
+30 LASA shapes at K = 6 (SEDS-Likelihood, one run): median 34 iterations against 136, a lower
+eq. 23 on 27 of 30 shapes, "optimal" on 28 of 30 against 30 of 30 (docs/benchmarks.md,
+convergence sections).  Algorithm 1 stays available to reproduce the paper."""
 
 
 def _check_xy(X, Xd) -> tuple[np.ndarray, np.ndarray]:
