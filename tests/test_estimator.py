@@ -147,8 +147,9 @@ def test_learned_metric_on_lasa_is_certified_and_more_accurate_than_identity():
     from seds_casadi.metrics import eq23
 
     demos = protocol_p1(load_lasa("Angle"))
-    plain = SEDS(n_components=6).fit(demos)
-    learned = SEDS(n_components=6, lyapunov="learned").fit(demos)
+    # the published comparison's setup (bench_lyapunov.py): the paper's Algorithm 1 for P = I
+    plain = SEDS(n_components=6, initial_guess="algorithm1").fit(demos)
+    learned = SEDS(n_components=6, lyapunov="learned", initial_guess="algorithm1").fit(demos)
     assert learned.verification_.certified and learned.model_.lyapunov is not None
     assert "learned Lyapunov metric" in learned.verification_.statement
     e_plain = eq23(demos.Xd, plain.predict(demos.X))

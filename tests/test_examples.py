@@ -92,7 +92,7 @@ def test_push_recovery_example(tmp_path):
     assert lines["converged after the pushes"] == "4 of 4"
     assert (tmp_path / "push_recovery_3d.png").stat().st_size > 10_000
 
-LOOP_DTW_BOUND = 0.01  # m per point: the second-order rollouts measured 2 mm, first order 38 mm
+LOOP_DTW_BOUND = 0.01  # m per point: the second-order rollouts measured 1.5 mm, first order 30 mm
 
 
 @pytest.mark.slow

@@ -43,7 +43,7 @@ def test_casadi_objective_equals_numpy(objective, K, d):
 def test_minor_constraints_match_numpy():
     rng = np.random.default_rng(2)
     X, Xd, attractor = _data(rng, 20, 3)
-    pb = build_problem(2, 3, 20, objective="mse", margin=0.2)
+    pb = build_problem(2, 3, 20, objective="mse", margin=0.2, encoding="minors")
     sc = Scaling.from_data(X, Xd, attractor)
     theta = random_theta(pb.layout, rng)
     g = np.asarray(pb.eval_fg(theta, pb.parameters(X, Xd, sc))[1]).ravel()
