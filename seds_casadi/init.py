@@ -24,6 +24,13 @@ eq. 23 on 27 of 30 shapes, "optimal" on 28 of 30 against 30 of 30 (docs/benchmar
 convergence sections).  Algorithm 1 stays available to reproduce the paper."""
 
 
+def check_initial_guess(method: str) -> str:
+    """``method`` if it is one of :data:`INITIAL_GUESSES`, else an :class:`InputError`."""
+    if method not in INITIAL_GUESSES:
+        raise InputError(f"Expected initial_guess in {INITIAL_GUESSES}, got {method!r}")
+    return method
+
+
 def _check_xy(X, Xd) -> tuple[np.ndarray, np.ndarray]:
     X = as_array("X", X, 2, "(n_samples, n_dims)")
     Xd = as_array("Xd", Xd, 2, "(n_samples, n_dims)")

@@ -30,7 +30,7 @@ from ._io import quiet
 from .exceptions import InputError, SolverError, SolverWarning
 from .init import (
     DEFAULT_REG_COVAR,
-    INITIAL_GUESSES,
+    check_initial_guess,
     fit_em,
     from_model,
     project,
@@ -122,9 +122,7 @@ def initial_guess(em: GMM, X, Xd, attractor, margin: float, metric: np.ndarray |
                   headroom: float, method: str = "regression") -> GMM:
     """The start of one solve (:data:`~seds_casadi.init.INITIAL_GUESSES`); every method leaves the solver's
     minors at least twice its floor by ``headroom`` (1/time)."""
-    if method not in INITIAL_GUESSES:
-        raise InputError(f"Expected initial_guess in {INITIAL_GUESSES}, got {method!r}")
-    if metric is None and method == "algorithm1":
+    if metric is None and check_initial_guess(method) == "algorithm1":
         return stabilize(em, attractor, margin=margin, headroom=headroom)
     return project(em, X, Xd, attractor, margin=margin, metric=metric, headroom=headroom)
 
@@ -323,8 +321,7 @@ def multistart(X, Xd, attractor, n_components: int, *, objective: str = "likelih
     FitOutcome
     """
     n_starts = check_positive_int("n_starts", n_starts)
-    if initial_guess not in INITIAL_GUESSES:
-        raise InputError(f"Expected initial_guess in {INITIAL_GUESSES}, got {initial_guess!r}")
+    check_initial_guess(initial_guess)  # here, not in a start, where it would read as a failed start
     plan = plan or MetricPlan("identity", "identity", (("identity", None),))
     t0 = time.perf_counter()
     X, Xd = np.asarray(X, float), np.asarray(Xd, float)
@@ -456,6 +453,7 @@ def fit_seds(X, Xd, attractor, *, n_components: int | None = None, k_range=None,
                               log=log, log_dir=log_dir, lyapunov=lyapunov,
                               lyapunov_solve=lyapunov_solve)
     n_jobs = check_positive_int("n_jobs", n_jobs)
+    check_initial_guess(initial_guess)  # cheap checks first
     if (n_components is None) == (k_range is None):
         raise InputError("Expected exactly one of n_components and k_range")
     X = as_array("X", X, 2, "(n_samples, n_dims)")

@@ -88,6 +88,7 @@ def test_bad_fit_inputs(kwargs, args, match):
     ({"n_components": True}, "n_components as an integer >= 1 or 'bic'"),
     ({"n_starts": 0}, "n_starts as an integer >= 1, got 0"),
     ({"encoding": "lmi"}, "encoding as one of 'auto', 'minors', 'cholesky', got 'lmi'"),
+    ({"initial_guess": "em"}, "initial_guess as one of 'regression', 'algorithm1', got 'em'"),
     ({"solver": "snopt"}, "solver as one of 'ipopt', 'ipopt-lbfgs', 'sqp', got 'snopt'"),
     ({"solver_options": [("max_iter", 3)]}, "solver_options as a dict or None, got list"),
     ({"verbose": "yes"}, "verbose as True or False, got 'yes'"),

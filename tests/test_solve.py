@@ -294,3 +294,11 @@ def test_three_dimensional_default_encoding_ends_optimal():
     out = fit_seds(demos.X, demos.Xd, demos.target, n_components=3)
     assert out.result.info["encoding"] == "cholesky"
     assert out.result.status == "optimal" and out.certified
+
+
+def test_unknown_initial_guess_is_refused_before_any_work():
+    from seds_casadi.selection import fit_seds
+
+    X = np.random.default_rng(0).standard_normal((40, 2))
+    with pytest.raises(InputError, match="initial_guess in \\('regression', 'algorithm1'\\), got 'em'"):
+        fit_seds(X, -X, np.zeros(2), k_range=(1, 3), initial_guess="em")
