@@ -17,6 +17,18 @@ from seds_casadi._versions import library_versions, machine_description  # noqa:
 DOC = ROOT / "docs" / "benchmarks.md"
 
 
+def published_setup(objective: str = "likelihood") -> dict:
+    """The fit settings the published paper-reproduction tables were measured with.
+
+    The paper's Algorithm 1 start, its minors encoding and, for SEDS-MSE, eq. 21 alone (no
+    density term): the defaults of that time.  bench_convergence.py measures today's defaults.
+    """
+    setup = {"initial_guess": "algorithm1", "encoding": "minors"}
+    if objective == "mse":
+        setup["density_weight"] = 0.0
+    return setup
+
+
 def header() -> str:
     """Machine, versions and date: every table states them."""
     v = library_versions()

@@ -15,8 +15,9 @@ BIC) and gives GMR the same K, as the paper's Table II does.
 Usage: python benchmarks/bench_baselines.py [--shapes Angle Sine] [--k 6|bic]
        [--objectives likelihood mse] [--gpr-max-points 1000] [--render-only] [--no-write]
 
-The SEDS fits use the paper's Algorithm 1 start (``initial_guess="algorithm1"``), the
-default when the published tables were measured; bench_convergence.py measures the default start.
+The SEDS fits use the settings the published tables were measured with
+(``_common.published_setup``: the paper's Algorithm 1 start and minors encoding, eq. 21 alone
+for MSE); bench_convergence.py measures today's defaults.
 """
 
 from __future__ import annotations
@@ -27,7 +28,7 @@ import warnings
 
 import numpy as np
 
-from _common import header, median_time, summary, table, write_section
+from _common import header, median_time, published_setup, summary, table, write_section
 from _results import RESULTS, load, store
 from seds_casadi.baselines import DEFAULT_MAX_POINTS, GPRBaseline
 from seds_casadi.data import lasa_names, load_lasa, protocol_p1
@@ -66,7 +67,7 @@ def seds(demos, objective: str, k) -> tuple[dict, int]:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", SolverWarning)
         out = fit_seds(demos.X, demos.Xd, demos.target, objective=objective,
-                       initial_guess="algorithm1", **kwargs)  # as published: the paper's start
+                       **published_setup(objective), **kwargs)
     train = time.perf_counter() - t0
     model = out.result.model
     res = evidence(model, demos, train, parameter_count(model.n_components, 2, objective))

@@ -5,11 +5,14 @@ Cases: the 30 LASA shapes (protocol P1) and the synthetic 3-D and 4-D curl-field
 package's default settings (``fit_seds`` at fixed ``K``).  A documented refusal (``K`` above
 the number of samples) counts as handled.  Every case that does not end "optimal" is listed
 with its status and the solver's own reason.  ``--encodings`` runs one column per encoding
-("auto" is the default: the encoding :func:`seds_casadi.stability.default_encoding` picks).
+("auto" is the default: the encoding :func:`seds_casadi.stability.resolve_encoding` picks);
+``--previous`` adds a column with the settings the package had when the solver issue was
+filed (``_common.published_setup``: Algorithm 1 start, minors encoding, eq. 21 alone for MSE),
+run by the same code in the same run.
 
 Usage: python benchmarks/bench_convergence.py [--objectives likelihood mse] [--shapes Angle ...]
        [--synthetic-only | --lasa-only] [--k 1 10] [--encodings auto minors cholesky]
-       [--n-jobs 2] [--render-only] [--no-write]
+       [--previous] [--n-jobs 2] [--render-only] [--no-write]
 """
 
 from __future__ import annotations
@@ -22,7 +25,7 @@ import warnings
 
 import numpy as np
 
-from _common import ROOT, header, table, write_section
+from _common import ROOT, header, published_setup, table, write_section
 from seds_casadi.data import lasa_names, load_lasa, protocol_p1
 from seds_casadi.exceptions import InputError
 from seds_casadi.metrics import eq23
@@ -48,13 +51,16 @@ def synthetic_problems() -> dict:
 
 
 def one_case(args) -> dict:
-    name, demos, objective, K, encoding, guess = args
+    name, demos, objective, K, encoding, guess, setting = args
     t0 = time.perf_counter()
     row = {"case": name, "objective": objective, "K": K, "encoding": encoding,
-           "initial_guess": guess}
-    kwargs = {} if encoding == "auto" else {"encoding": encoding}
-    if guess != "regression":
-        kwargs["initial_guess"] = guess
+           "initial_guess": guess, "setting": setting}
+    if setting == "previous":
+        kwargs = published_setup(objective)
+    else:
+        kwargs = {} if encoding == "auto" else {"encoding": encoding}
+        if guess != "regression":
+            kwargs["initial_guess"] = guess
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
@@ -82,9 +88,19 @@ def cases(args) -> list:
             problems[name] = protocol_p1(load_lasa(name))
     if not args.lasa_only:
         problems.update(synthetic_problems())
-    return [(name, demos, obj, K, enc, guess) for obj in args.objectives
+    settings = [(enc, guess, "") for enc in args.encodings for guess in args.initial_guesses]
+    if args.previous:
+        settings.append(("minors", "algorithm1", "previous"))
+    return [(name, demos, obj, K, *setting) for obj in args.objectives
             for name, demos in problems.items() for K in range(args.k[0], args.k[1] + 1)
-            for enc in args.encodings for guess in args.initial_guesses]
+            for setting in settings]
+
+
+def label(row: dict) -> str:
+    """A row's settings: encoding / initial guess, or the previous defaults."""
+    if row.get("setting") == "previous":
+        return "previous defaults"
+    return f"{row.get('encoding_used', row['encoding'])} / {row.get('initial_guess', 'algorithm1')}"
 
 
 def render(rows: list) -> str:
@@ -96,51 +112,51 @@ def render(rows: list) -> str:
     n_lasa = len({r["case"] for r in rows if not r["case"].startswith("synthetic")})
     for r in rows:
         kind = f"LASA ({n_lasa} shapes)" if not r["case"].startswith("synthetic") else "synthetic 3-D/4-D"
-        groups.setdefault((r["objective"], kind, r["encoding"], r.get("initial_guess", "algorithm1")),
-                          []).append(r)
+        groups.setdefault((r["objective"], kind, label(r)), []).append(r)
     summary_rows = []
-    for (obj, kind, enc, guess), rs in sorted(groups.items()):
+    for (obj, kind, settings), rs in sorted(groups.items()):
         n_opt = sum(r["status"] == "optimal" for r in rs)
         n_ref = sum(r["status"] == "refused" for r in rs)
         ks = sorted({r["K"] for r in rs})
         its = [r["iters"] for r in rs if "iters" in r]
         times = [r["solve_s"] for r in rs if "solve_s" in r]
-        summary_rows.append([obj, kind, enc, guess, f"{ks[0]}..{ks[-1]}", len(rs),
+        eqs = [r["eq23"] for r in rs if "eq23" in r]
+        summary_rows.append([obj, kind, settings, f"{ks[0]}..{ks[-1]}", len(rs),
                              f"{n_opt} ({100 * n_opt / max(len(rs) - n_ref, 1):.0f}%)", n_ref,
                              len(rs) - n_opt - n_ref,
                              f"{statistics.median(its):.0f}" if its else "-",
-                             f"{statistics.median(times):.2f}" if times else "-"])
-    parts.append(table(["objective", "cases", "encoding", "initial guess", "K", "n", "optimal",
-                        "refused",
-                        "other", "median iterations", "median solve (s)"], summary_rows))
-    guesses = sorted({r.get("initial_guess", "algorithm1") for r in rows})
-    if len({r["K"] for r in rows}) == 1 and len(guesses) > 1:
+                             f"{statistics.median(times):.2f}" if times else "-",
+                             f"{statistics.mean(eqs):.4f}" if eqs else "-"])
+    parts.append(table(["objective", "cases", "encoding / initial guess", "K", "n", "optimal",
+                        "refused", "other", "median iterations", "median solve (s)",
+                        "mean eq. 23"], summary_rows))
+    labels = sorted({label(r) for r in rows})
+    if len({r["K"] for r in rows}) == 1 and len(labels) > 1:
         parts += ["", "Per case, side by side (status / iterations / solve s / eq. 23):", "",
-                  per_case(rows, guesses)]
+                  per_case(rows, labels)]
     others = [r for r in rows if r["status"] not in ("optimal", "refused")]
     parts += ["", f"Cases that did not end \"optimal\" ({len(others)}):", ""]
     if others:
-        parts.append(table(["objective", "case", "K", "encoding", "initial guess", "status",
+        parts.append(table(["objective", "case", "K", "encoding / initial guess", "status",
                             "solver's reason", "iterations", "certified"],
-                           [[r["objective"], r["case"], r["K"], r["encoding"],
-                             r.get("initial_guess", "algorithm1"), r["status"],
+                           [[r["objective"], r["case"], r["K"], label(r), r["status"],
                              r.get("raw", r.get("reason", ""))[:80], r.get("iters", "-"),
                              r.get("certified", "-")] for r in others]))
     return "\n".join(parts)
 
 
-def per_case(rows: list, guesses: list) -> str:
-    """One row per (case, objective), one column per initial guess."""
+def per_case(rows: list, labels: list) -> str:
+    """One row per (case, objective), one column per setting (:func:`label`)."""
     by = {}
     for r in rows:
-        by.setdefault((r["case"], r["objective"]), {})[r.get("initial_guess", "algorithm1")] = r
+        by.setdefault((r["case"], r["objective"]), {})[label(r)] = r
 
     def cell(r):
         if r is None or "iters" not in r:
             return "-" if r is None else r["status"]
         return f"{r['status']} / {r['iters']} / {r['solve_s']:.2f} / {r['eq23']:.3f}"
-    return table(["case", "objective", *guesses],
-                 [[c, o, *(cell(g.get(x)) for x in guesses)] for (c, o), g in sorted(by.items())])
+    return table(["case", "objective", *labels],
+                 [[c, o, *(cell(g.get(x)) for x in labels)] for (c, o), g in sorted(by.items())])
 
 
 def main() -> None:
@@ -153,6 +169,8 @@ def main() -> None:
     ap.add_argument("--encodings", nargs="+", default=["auto"])
     ap.add_argument("--initial-guesses", nargs="+", default=["regression"],
                     help="regression (the default) and/or algorithm1 (the paper's, the previous default)")
+    ap.add_argument("--previous", action="store_true",
+                    help="add a column with the previous defaults (published_setup)")
     ap.add_argument("--n-jobs", type=int, default=1)
     ap.add_argument("--tag", default="default", help="results file suffix and docs section")
     ap.add_argument("--note", default="", help="a sentence on how the run was made, for the docs")
@@ -169,7 +187,8 @@ def main() -> None:
         rows = json.loads(path.read_text()) if args.resume and path.exists() else []
         done = {_key(r) for r in rows}
         todo = [c for c in todo if _key({"case": c[0], "objective": c[2], "K": c[3],
-                                         "encoding": c[4], "initial_guess": c[5]}) not in done]
+                                         "encoding": c[4], "initial_guess": c[5],
+                                         "setting": c[6]}) not in done]
         print(f"{len(todo)} cases to run", flush=True)
         for start in range(0, len(todo), args.n_jobs):  # saved as it goes: a long run can be cut
             rows += run_tasks(one_case, todo[start:start + args.n_jobs], args.n_jobs)
@@ -186,7 +205,7 @@ def main() -> None:
 
 def _key(row: dict) -> tuple:
     return (row["case"], row["objective"], row["K"], row["encoding"],
-            row.get("initial_guess", "algorithm1"))
+            row.get("initial_guess", "algorithm1"), row.get("setting", ""))
 
 
 def _argv() -> list:

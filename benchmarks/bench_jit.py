@@ -5,7 +5,7 @@
 2. One SEDS-MSE solve (K = 6, Angle) and one SEDS-Likelihood solve, JIT off and on.
 3. The SEDS-Likelihood K sweep (1..10) on a few shapes, serial and with ``n_jobs = 2``.
 
-Usage: python benchmarks/bench_jit.py [--shapes Angle CShape Sine] [--no-write]
+Usage: python benchmarks/bench_jit.py [--shapes Angle CShape Sine | --shapes all] [--no-write]
 """
 
 from __future__ import annotations
@@ -85,14 +85,24 @@ def sweep_times(shapes) -> list:
                 "yes" if same and results[0].n_components == results[1].n_components else "NO"]
         rows.append(row)
         print(row, flush=True)
+    if len(rows) > 1:
+        serial, parallel = (sum(float(r[i]) for r in rows) for i in (1, 2))
+        rows.append([f"all {len(rows)} shapes", f"{serial:.1f}", f"{parallel:.1f}",
+                     f"{serial / parallel:.2f}", "-",
+                     "yes" if all(r[-1] == "yes" for r in rows) else "NO"])
     return rows
 
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--shapes", nargs="+", default=["Angle", "CShape", "Sine"])
+    ap.add_argument("--shapes", nargs="+", default=["Angle", "CShape", "Sine"],
+                    help="shapes of the K sweep, or 'all' for the 30 LASA shapes")
     ap.add_argument("--no-write", action="store_true")
     args = ap.parse_args()
+    if args.shapes == ["all"]:
+        from seds_casadi.data import lasa_names
+
+        args.shapes = lasa_names()
     demos = protocol_p1(load_lasa("Angle"))
     h = hessian_times(demos)
     print(h, flush=True)

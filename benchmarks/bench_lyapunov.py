@@ -20,7 +20,7 @@ import warnings
 
 import numpy as np
 
-from _common import ROOT, header, summary, table, write_section
+from _common import ROOT, header, published_setup, summary, table, write_section
 from seds_casadi.data import lasa_names, load_lasa, protocol_p1
 from seds_casadi.exceptions import SolverWarning
 from seds_casadi.metrics import eq23
@@ -46,7 +46,7 @@ def one(demos, objective, **kwargs):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", SolverWarning)
         out = fit_seds(demos.X, demos.Xd, demos.target, objective=objective,
-                       initial_guess="algorithm1", **kwargs)
+                       **published_setup(objective), **kwargs)
     wall = time.perf_counter() - t0
     model = out.result.model
     rep = verify(model, demos, margin=DEFAULT_MARGIN, rollouts=False)

@@ -10,8 +10,9 @@ each with P = I and with a learned Lyapunov metric (lyapunov="learned", joint).
 Usage: python benchmarks/bench_multi_models.py [--shapes Multi_Models_1 ...]
        [--configs likelihood_identity ...] [--render-only] [--no-write]
 
-The SEDS fits use the paper's Algorithm 1 start (``initial_guess="algorithm1"``), the
-default when the published tables were measured; bench_convergence.py measures the default start.
+The SEDS fits use the settings the published tables were measured with
+(``_common.published_setup``: the paper's Algorithm 1 start and minors encoding, eq. 21 alone
+for MSE); bench_convergence.py measures today's defaults.
 """
 
 from __future__ import annotations
@@ -22,7 +23,7 @@ import warnings
 
 import numpy as np
 
-from _common import header, summary, table, write_section
+from _common import header, published_setup, summary, table, write_section
 from _results import RESULTS, load, store
 from seds_casadi.data import load_lasa, protocol_p1
 from seds_casadi.exceptions import SolverWarning
@@ -49,7 +50,7 @@ def one(demos, **kwargs) -> dict:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", SolverWarning)
         out = fit_seds(demos.X, demos.Xd, demos.target, k_range=(1, 10),
-                       initial_guess="algorithm1", **kwargs)  # as published: the paper's start
+                       **published_setup(kwargs.get("objective", "likelihood")), **kwargs)
     wall = time.perf_counter() - t0
     model = out.result.model
     rep = verify(model, demos, margin=DEFAULT_MARGIN)

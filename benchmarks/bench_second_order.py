@@ -12,7 +12,8 @@ target.  A first-order SEDS on the positions is the baseline row.
 Usage: python benchmarks/bench_second_order.py [--trials NAME ...] [--render-only] [--no-write]
 
 The SEDS fits use the paper's Algorithm 1 start (``initial_guess="algorithm1"``), the
-default when the published tables were measured; bench_convergence.py measures the default start.
+default when the published tables were measured (in 4-D the default encoding was and is
+Cholesky); bench_convergence.py measures the default start.
 """
 
 from __future__ import annotations

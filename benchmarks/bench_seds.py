@@ -9,9 +9,10 @@ Usage: python benchmarks/bench_seds.py [--objectives likelihood mse] [--shapes A
        [--starts 3] [--no-sweep] [--no-write]
 
 MSE is run at K = 6 and at the EM-BIC K, one start each (its exact-Hessian solve is ~10x
-slower than the likelihood's); the restarts apply to the likelihood.  Every start is the
-paper's Algorithm 1 (``initial_guess="algorithm1"``), as in the paper's own comparison; the
-package's default start is measured by bench_convergence.py.
+slower than the likelihood's); the restarts apply to the likelihood.  Every fit uses the
+settings the published tables were measured with (``_common.published_setup``: the paper's
+Algorithm 1 start and minors encoding, eq. 21 alone for MSE), as in the paper's own
+comparison; today's defaults are measured by bench_convergence.py.
 """
 
 from __future__ import annotations
@@ -22,7 +23,7 @@ import time
 
 import numpy as np
 
-from _common import ROOT, header, summary, table, write_section
+from _common import ROOT, header, published_setup, summary, table, write_section
 from seds_casadi.data import lasa_names, load_lasa, protocol_p1
 from seds_casadi.init import fit_em
 from seds_casadi.metrics import eq23
@@ -37,7 +38,7 @@ RESULTS = ROOT / "benchmarks" / "results"
 def one(demos, objective, **kwargs):
     t0 = time.perf_counter()
     out = fit_seds(demos.X, demos.Xd, demos.target, objective=objective,
-                   initial_guess="algorithm1", **kwargs)
+                   **published_setup(objective), **kwargs)
     wall = time.perf_counter() - t0
     model = out.result.model
     rep = verify(model, demos, margin=kwargs.get("margin", DEFAULT_MARGIN), rollouts=False)

@@ -9,8 +9,9 @@ demos (1-4) and the new ones (5-7).
 
 Usage: python benchmarks/bench_warm_start.py [--shapes A B ..] [--no-write]
 
-The SEDS fits use the paper's Algorithm 1 start (``initial_guess="algorithm1"``), the
-default when the published tables were measured; bench_convergence.py measures the default start.
+The SEDS fits use the settings the published tables were measured with
+(``_common.published_setup``: the paper's Algorithm 1 start and minors encoding, eq. 21 alone
+for MSE); bench_convergence.py measures today's defaults.
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ from __future__ import annotations
 import argparse
 import os
 
-from _common import header, table, write_section
+from _common import header, published_setup, table, write_section
 from seds_casadi import Demos, load_lasa, protocol_p1
 from seds_casadi.metrics import eq23
 from seds_casadi.selection import fit_seds
@@ -33,9 +34,10 @@ def one_shape(shape: str) -> list:
     old = Demos(demos.demos[:N_OLD], demos.target, "old")
     new = Demos(demos.demos[N_OLD:], demos.target, "new")
     previous = fit_seds(old.X, old.Xd, old.target, n_components=K,
-                        initial_guess="algorithm1").result.model  # as published
-    fresh = fit_seds(demos.X, demos.Xd, demos.target, n_components=K, initial_guess="algorithm1")
-    warm = fit_seds(demos.X, demos.Xd, demos.target, init_model=previous)
+                        **published_setup()).result.model
+    fresh = fit_seds(demos.X, demos.Xd, demos.target, n_components=K, **published_setup())
+    warm = fit_seds(demos.X, demos.Xd, demos.target, init_model=previous,
+                    encoding=published_setup()["encoding"])
 
     def score(model, part):
         return eq23(part.Xd, model.velocity(part.X))

@@ -17,6 +17,7 @@ from ._io import progress, quiet
 from .data import Demos, origin_attractor
 from .exceptions import InputError, NotCertifiedError, NotFittedError
 from .init import DEFAULT_REG_COVAR, INITIAL_GUESSES
+from .objectives import check_density_weight
 from .parametrize import OBJECTIVES
 from .problem_file import SEED_MAX, SOLVERS
 from .solve import DEFAULT_MARGIN
@@ -49,8 +50,8 @@ class SEDS:
         Required ``Vdot <= -margin V`` per component, in 1/time of the data
         (``-lambda_max(A_k + A_k^T)`` for ``P = I``).
     encoding : {"auto", "minors", "cholesky"}
-        Stability constraint encoding (docs/theory.md); ``"auto"``: minors in 1-D and 2-D,
-        Cholesky from 3-D on (:func:`~seds_casadi.stability.resolve_encoding`).
+        Stability constraint encoding (docs/theory.md); ``"auto"``: Cholesky
+        (:func:`~seds_casadi.stability.resolve_encoding`); ``"minors"`` is the paper's.
     lyapunov : {"identity", "learned"} or array_like, shape (n_dims, n_dims)
         The metric ``P`` of ``V = (xi - xi*)^T P (xi - xi*)``: the paper's identity, learned
         from the data with the model, or a given symmetric positive definite matrix.
@@ -83,6 +84,9 @@ class SEDS:
         dimensional SEDS in per-block scaled units (:mod:`seds_casadi.second_order`);
         ``fit`` then takes position demos, state demos or pooled states, and ``predict``
         states ``(n, 2 d)``.  A matrix ``lyapunov`` is in user units.
+    density_weight : float, optional
+        ``objective="mse"`` only: weight of the density term that gives eq. 21 a minimum
+        (None: :data:`~seds_casadi.problem.DEFAULT_DENSITY_WEIGHT`; 0: eq. 21 alone).
 
     Attributes
     ----------
@@ -100,7 +104,8 @@ class SEDS:
                  solver: str = "ipopt", solver_options: dict | None = None, random_state: int = 0,
                  reg_covar: float = DEFAULT_REG_COVAR, require_certified: bool = True,
                  verbose: bool = False, n_jobs: int = 1, warm_start: bool = False,
-                 initial_guess: str = "regression", order: int = 1):
+                 initial_guess: str = "regression", order: int = 1,
+                 density_weight: float | None = None):
         self.n_components = n_components
         self.objective = objective
         self.k_range = k_range
@@ -119,6 +124,7 @@ class SEDS:
         self.warm_start = warm_start
         self.initial_guess = initial_guess
         self.order = order
+        self.density_weight = density_weight
 
     # scikit-learn's parameter protocol, without depending on BaseEstimator
     @classmethod
@@ -174,6 +180,8 @@ class SEDS:
         from .second_order import check_order
 
         check_order(self.order)
+        if self.density_weight is not None:
+            check_density_weight(self.objective, self.density_weight)
         if self.order == 2 and self.warm_start:
             raise InputError("Expected warm_start=False with order=2: a warm start from a "
                              "second-order model is not supported")
@@ -239,7 +247,8 @@ class SEDS:
                            solver_options=self.solver_options, reg_covar=self.reg_covar,
                            log=progress if self.verbose else quiet, lyapunov=self.lyapunov,
                            lyapunov_solve=self.lyapunov_solve, n_jobs=self.n_jobs,
-                           init_model=init_model, initial_guess=self.initial_guess)
+                           init_model=init_model, initial_guess=self.initial_guess,
+                           density_weight=self.density_weight)
         report = verify(outcome.result.model, demos, margin=self.margin)
         if self.require_certified and not report.certified:
             raise NotCertifiedError(f"verification refused the learned model: {report.statement}")

@@ -80,31 +80,42 @@ def _lagrangian_functions(theta, p, lam_f, lam_g, hess) -> tuple:
                         ["hess_gamma_x_x"]))
 
 
-def gauss_newton_hessian(layout: Layout, T: int, theta, p, X, Xd, xs, theta_sx, stab_sx, stab_mx,
-                         terms, g):
-    """Gauss-Newton Hessian of the MSE Lagrangian: ``Jc^T (sum_t J_t^T J_t) Jc / T`` plus the
-    exact Hessian of the constraints, ``Jc = d terms/dtheta`` and ``J_t`` the residual Jacobian
-    in ``terms``.
+def _terms_curvature(theta_sx, stab_sx, terms, g) -> ca.Function:
+    """``(theta, margin, metric, a, lam_g) -> d2/dtheta2 [a . terms(theta) + lam_g . g(theta)]``."""
+    lam_sx, a_sx = ca.SX.sym("lam_g", g.shape[0]), ca.SX.sym("a", terms.shape[0])
+    return ca.Function("components_hess", [theta_sx, *stab_sx, a_sx, lam_sx],
+                       [ca.hessian(ca.dot(a_sx, terms) + ca.dot(lam_sx, g), theta_sx)[0]])
 
-    Positive semidefinite in the objective part, ~15 ms per evaluation at T = 700, K = 6.
+
+def gauss_newton_hessian(layout: Layout, T: int, theta, p, X, Xd, xs, theta_sx, stab_sx, stab_mx,
+                         terms, g, density_weight: float = 0.0):
+    """Gauss-Newton Hessian of the MSE Lagrangian: ``Jc^T (sum_t J_t^T J_t) Jc / T`` plus the
+    exact Hessians of the density term (weight ``density_weight``) and of the constraints,
+    ``Jc = d terms/dtheta`` and ``J_t`` the residual Jacobian in ``terms``.
+
+    Positive semidefinite in the residual part, ~15 ms per evaluation at T = 700, K = 6.
     """
     jac_r = compiled(residual_jacobian_function(layout)).map("residual_jac", "serial", T, [2, 3], [])
-    lam_sx = ca.SX.sym("lam_g", g.shape[0])
     jac_fun = ca.Function("components_jac", [theta_sx, *stab_sx], [ca.jacobian(terms, theta_sx)])
-    h2_fun = ca.Function("minors_hess", [theta_sx, *stab_sx, lam_sx],
-                         [ca.hessian(ca.dot(lam_sx, g), theta_sx)[0]])
+    h2_fun = _terms_curvature(theta_sx, stab_sx, terms, g)
     terms_mx = ca.Function("components_terms", [theta_sx, *stab_sx], [terms])(theta, *stab_mx)
     lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", g.shape[0])
     jac = jac_fun(theta, *stab_mx)
     # [J_1 | ... | J_T] (d x n_terms T) rearranged to B (n_terms x T d), B B^T = sum_t J_t^T J_t:
     # one dense product instead of T small ones
     B = ca.reshape(jac_r(X, Xd, xs, terms_mx).T, terms.shape[0], T * layout.n_dims)
-    hess = lam_f * (jac.T @ (B @ B.T) @ jac) / T + h2_fun(theta, *stab_mx, lam_g)
+    inner, a = B @ B.T, ca.MX.zeros(terms.shape[0], 1)
+    if density_weight > 0:
+        dens = compiled(sample_derivatives_function(layout, "density")).map(
+            "density_derivatives", "serial", T, [2, 3], [0, 1])
+        grad_d, hess_d = dens(X, Xd, xs, terms_mx)
+        inner, a = inner + density_weight * hess_d, density_weight * grad_d
+    hess = lam_f * (jac.T @ inner @ jac) / T + h2_fun(theta, *stab_mx, lam_f * a / T, lam_g)
     return _lagrangian_functions(theta, p, lam_f, lam_g, hess)
 
 
 def structured_hessian(layout: Layout, T: int, theta, p, X, Xd, xs, theta_sx, stab_sx, stab_mx,
-                       terms, g):
+                       terms, g, density_weight: float = 0.0):
     """Exact Hessian of the Lagrangian through the packed terms ``terms(theta)``.
 
     ``H = Jc^T (sum_t d2l_t/dterms2) Jc / T + d2/dtheta2 [a . terms(theta) + lam_g . g(theta)]``
@@ -112,12 +123,10 @@ def structured_hessian(layout: Layout, T: int, theta, p, X, Xd, xs, theta_sx, st
     mapped objective costs ~0.5 s per evaluation at T = 700 (MSE on LASA: 140 s a solve);
     this one needs one mapped per-sample SX Hessian of size ``n_terms``.
     """
-    derivs = compiled(sample_derivatives_function(layout, layout.objective)).map(
+    derivs = compiled(sample_derivatives_function(layout, layout.objective, density_weight)).map(
         "sample_derivatives", "serial", T, [2, 3], [0, 1])
-    lam_sx, a_sx = ca.SX.sym("lam_g", g.shape[0]), ca.SX.sym("a", terms.shape[0])
     jac_fun = ca.Function("components_jac", [theta_sx, *stab_sx], [ca.jacobian(terms, theta_sx)])
-    h2_fun = ca.Function("components_hess", [theta_sx, *stab_sx, a_sx, lam_sx],
-                         [ca.hessian(ca.dot(a_sx, terms) + ca.dot(lam_sx, g), theta_sx)[0]])
+    h2_fun = _terms_curvature(theta_sx, stab_sx, terms, g)
     terms_mx = ca.Function("components_terms", [theta_sx, *stab_sx], [terms])(theta, *stab_mx)
     lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", g.shape[0])
     grad_terms, hess_terms = derivs(X, Xd, xs, terms_mx)

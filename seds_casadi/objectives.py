@@ -13,7 +13,9 @@ Objectives (``T`` samples, scaled units):
 
 - ``"likelihood"``: ``-(1/T) sum_t log sum_k pi_k N(x_t; mu_x, Sigma_x) N(xd_t; A_k (x_t - xi*),
   Sigma_r)``, the joint density of eq. 5 factorised (eq. 19);
-- ``"mse"``: ``(1/2T) sum_t |f(x_t) - xd_t|^2`` (eq. 21);
+- ``"mse"``: ``(1/2T) sum_t |f(x_t) - xd_t|^2`` (eq. 21), plus ``w`` times the mean negative
+  log density of the positions under the gating mixture, ``-(1/T) sum_t log sum_k pi_k
+  N(x_t; mu_k, Sigma_x,k)`` (the density term, ``w = density_weight``; 0 is eq. 21 alone);
 - ``"direction"``: ``(1/T) sum_t (1 - f.u / sqrt(|f|^2 + eps^2))`` with
   ``u = xd / sqrt(|xd|^2 + eps^2)``: one minus the mean cosine, smoothed at ``f = 0``.
 """
@@ -159,10 +161,44 @@ def _gmr_velocity(comps: list, x, xs):
                           [zero] * len(comps), origin=xs)
 
 
-def sample_function(layout: Layout, objective: str) -> ca.Function:
-    """One sample's loss ``(x (d), xd (d), xs (d), terms) -> loss`` as an SX Function."""
+def _log_gating_density(comps: list, x):
+    """``log sum_k pi_k N(x; mu_k, Sigma_x,k)`` from the packed terms."""
+    logs = [c["cx"] - 0.5 * ca.sumsqr(c["cxinv"] @ (x - c["mu"])) for c in comps]
+    return ca.logsumexp(ca.vertcat(*logs)) if len(logs) > 1 else logs[0]
+
+
+def check_density_weight(objective: str, density_weight: float) -> float:
+    """``density_weight`` as a float ``>= 0``; only the MSE objective takes a positive one."""
+    try:
+        w = float(density_weight)
+    except (TypeError, ValueError):
+        raise InputError(f"Expected density_weight as a number >= 0, got {density_weight!r}") from None
+    if not (np.isfinite(w) and w >= 0):
+        raise InputError(f"Expected density_weight >= 0, got {density_weight!r}")
+    if w > 0 and objective != "mse":
+        raise InputError(f"Expected density_weight = 0 for objective {objective!r} (the density "
+                         f"term belongs to 'mse'), got {w}")
+    return w
+
+
+def density_sample_function(layout: Layout) -> ca.Function:
+    """One sample's negative log gating density ``(x, xd, xs, terms) -> loss`` (SX)."""
+    d = layout.n_dims
+    x, xd, xs = ca.SX.sym("x", d), ca.SX.sym("xd", d), ca.SX.sym("xs", d)
+    terms = ca.SX.sym("terms", packed_size(layout))
+    loss = -_log_gating_density(_unpack(terms, layout), x)
+    return ca.Function("density_sample", [x, xd, xs, terms], [loss],
+                       ["x", "xd", "xs", "terms"], ["loss"])
+
+
+def sample_function(layout: Layout, objective: str, density_weight: float = 0.0) -> ca.Function:
+    """One sample's loss ``(x (d), xd (d), xs (d), terms) -> loss`` as an SX Function.
+
+    ``density_weight`` (MSE only) adds ``-density_weight log sum_k pi_k N(x; mu_k, Sigma_x,k)``.
+    """
     if objective not in OBJECTIVES:
         raise InputError(f"Expected objective in {OBJECTIVES}, got {objective!r}")
+    density_weight = check_density_weight(objective, density_weight)
     d = layout.n_dims
     x, xd, xs = ca.SX.sym("x", d), ca.SX.sym("xd", d), ca.SX.sym("xs", d)
     terms = ca.SX.sym("terms", packed_size(layout))
@@ -179,6 +215,8 @@ def sample_function(layout: Layout, objective: str) -> ca.Function:
         f = _gmr_velocity(comps, x, xs)
         if objective == "mse":
             loss = 0.5 * ca.dot(f - xd, f - xd)
+            if density_weight > 0:
+                loss = loss - density_weight * _log_gating_density(comps, x)
         else:
             u = xd / ca.sqrt(ca.dot(xd, xd) + DIRECTION_EPS**2)
             loss = 1.0 - ca.dot(f, u) / ca.sqrt(ca.dot(f, f) + DIRECTION_EPS**2)
@@ -201,22 +239,42 @@ def residual_jacobian_function(layout: Layout) -> ca.Function:
                        ["x", "xd", "xs", "terms"], ["J"])
 
 
-def sample_derivatives_function(layout: Layout, objective: str) -> ca.Function:
+def sample_derivatives_function(layout: Layout, objective: str,
+                                density_weight: float = 0.0) -> ca.Function:
     """One sample's loss gradient and Hessian in the packed ``terms``.
 
     ``(x, xd, xs, terms) -> (grad (n_terms, 1), hess (n_terms, n_terms))``; mapped and summed
     over the samples they give the exact objective Hessian by the chain rule through ``terms(theta)``.
+    ``objective = "density"`` differentiates :func:`density_sample_function`.
     """
     d = layout.n_dims
     x, xd, xs = ca.SX.sym("x", d), ca.SX.sym("xd", d), ca.SX.sym("xs", d)
     terms = ca.SX.sym("terms", packed_size(layout))
-    loss = sample_function(layout, objective)(x, xd, xs, terms)
+    sample = (density_sample_function(layout) if objective == "density"
+              else sample_function(layout, objective, density_weight))
+    loss = sample(x, xd, xs, terms)
     hess, grad = ca.hessian(loss, terms)
     return ca.Function(f"{objective}_sample_derivatives", [x, xd, xs, terms], [grad, hess],
                        ["x", "xd", "xs", "terms"], ["grad", "hess"])
 
 
 # ------------------------------------------------------------------ numpy reference
+def numpy_gating_density(model: GMM, X) -> float:
+    """Mean negative log density of positions ``X`` (n_samples, n_dims) under the gating
+    mixture ``sum_k pi_k N(x; mu_x,k, Sigma_x,k)``: the MSE's density term, in ``X``'s units."""
+    X = as_array("X", X, 2, f"(n_samples, {model.n_dims})")
+    d = model.n_dims
+    logs = np.empty((X.shape[0], model.n_components))
+    for k in range(model.n_components):
+        S = model.covariances[k, :d, :d]
+        C = np.linalg.cholesky(S)
+        z = np.linalg.solve(C, (X - model.means[k, :d]).T)
+        logs[:, k] = (np.log(model.priors[k]) - np.sum(np.log(np.diag(C)))
+                      - 0.5 * d * _LOG2PI - 0.5 * np.sum(z**2, axis=0))
+    top = logs.max(axis=1, keepdims=True)
+    return -float(np.mean(top[:, 0] + np.log(np.sum(np.exp(logs - top), axis=1))))
+
+
 def numpy_objective(model: GMM, X, Xd, objective: str) -> float:
     """Objective of ``model`` on data ``(X, Xd)`` in the units they are given in.
 
@@ -234,7 +292,8 @@ def numpy_objective(model: GMM, X, Xd, objective: str) -> float:
     Returns
     -------
     float
-        Mean negative log-likelihood, ``(1/2T) sum |f - xd|^2``, or ``1 - mean cosine``.
+        Mean negative log-likelihood, ``(1/2T) sum |f - xd|^2`` (eq. 21; the NLP adds
+        ``density_weight`` times :func:`numpy_gating_density`), or ``1 - mean cosine``.
     """
     if objective not in OBJECTIVES:
         raise InputError(f"Expected objective in {OBJECTIVES}, got {objective!r}")

@@ -77,7 +77,8 @@ def fit_seds_problem(spec: ProblemSpec, demos, log=quiet, log_dir: Path | None =
                        reg_covar=m["reg_covar"], log=log, log_dir=log_dir,
                        lyapunov=c["lyapunov"], lyapunov_solve=c["lyapunov_solve"],
                        n_jobs=sv["n_jobs"], init_model=load_init_model(spec),
-                       initial_guess=m["initial_guess"])
+                       initial_guess=m["initial_guess"],
+                       density_weight=spec["objective"]["density_weight"])
     result = outcome.result
     if sv["strict"] and result.status != "optimal":  # strict: "optimal" only, as solve(strict=True)
         from .exceptions import SolverError

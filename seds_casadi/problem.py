@@ -24,7 +24,7 @@ import numpy as np
 from ._checks import check_positive_int
 from .exceptions import InputError
 from .lagrangian import gauss_newton_hessian, likelihood_graph, stability_symbols, structured_hessian
-from .objectives import component_terms, constraint_bounds, sample_function
+from .objectives import check_density_weight, component_terms, constraint_bounds, sample_function
 from .parametrize import OBJECTIVES, Layout, ParameterVector, Scaling
 from .stability import METRICS, resolve_encoding
 
@@ -43,6 +43,15 @@ DEFAULT_COV_FLOOR = 1e-4
 A standard deviation of 1% of the RMS distance or speed.  With 1e-6 the joint covariances
 of LASA fits reached condition numbers of 1e13 (Angle, CShape, Sine at K = 4..10), which
 makes a model file nearly useless as a density; the likelihood is unbounded without a floor.
+"""
+DEFAULT_DENSITY_WEIGHT = 1e-3
+"""Weight of the MSE objective's density term (scaled units, where both terms are ~1).
+
+Eq. 21 alone often has no minimum inside the parameter space: sharper gating keeps lowering
+it, so the covariances shrink toward the floor and the means drift while the objective falls
+ever more slowly (LASA Sine, K = 6: the smallest covariance eigenvalue went 1.37, 0.86, 0.72,
+0.62 at 250, 500, 1000, 2000 iterations, never "optimal").  A weak density term of the
+positions gives the NLP an attained minimum; 0 is the paper's eq. 21 alone.
 """
 RATE_BOUND = 1e3
 """Bound on the entries of ``A_k`` (scaled units, where the data's typical rate is ~1).
@@ -179,6 +188,8 @@ class SEDSProblem:
         Stability margin in user units (scaled per data set: ``margin * pos / vel``).
     delta, cov_floor : float
         Minor floor and covariance floor (scaled units).
+    density_weight : float
+        Weight of the MSE objective's density term (0 for the other objectives).
     nlp : dict
         ``x``, ``p``, ``f``, ``g`` (CasADi MX).
     lbg, ubg : ndarray
@@ -190,6 +201,7 @@ class SEDSProblem:
     margin: float
     delta: float
     cov_floor: float
+    density_weight: float
     nlp: dict
     lbg: np.ndarray
     ubg: np.ndarray
@@ -301,10 +313,18 @@ class SEDSProblem:
         return self._solvers[key]
 
 
+def resolve_density_weight(objective: str, density_weight: float | None) -> float:
+    """The density term's weight: :data:`DEFAULT_DENSITY_WEIGHT` for ``None`` and MSE, 0 for
+    ``None`` and the other objectives; a given value is checked (``>= 0``, MSE only)."""
+    if density_weight is None:
+        return DEFAULT_DENSITY_WEIGHT if objective == "mse" else 0.0
+    return check_density_weight(objective, density_weight)
+
+
 def build_problem(n_components: int, n_dims: int, n_samples: int, objective: str = "likelihood",
                   margin: float = DEFAULT_MARGIN, encoding: str = "auto",
                   delta: float = DEFAULT_DELTA, cov_floor: float = DEFAULT_COV_FLOOR,
-                  metric: str = "identity") -> SEDSProblem:
+                  metric: str = "identity", density_weight: float | None = None) -> SEDSProblem:
     """Write the SEDS NLP symbolically.
 
     Parameters
@@ -325,6 +345,9 @@ def build_problem(n_components: int, n_dims: int, n_samples: int, objective: str
     metric : {"identity", "fixed", "joint"}
         The Lyapunov metric ``P``: the paper's identity, an NLP parameter, or decision
         variables (``trace P = d``, ``cond P <= METRIC_COND_BOUND``).
+    density_weight : float, optional
+        MSE only: weight of the density term (:data:`DEFAULT_DENSITY_WEIGHT` if None; 0 is
+        eq. 21 alone).  Other objectives take None or 0.
 
     Returns
     -------
@@ -342,6 +365,7 @@ def build_problem(n_components: int, n_dims: int, n_samples: int, objective: str
             raise InputError(f"Expected {name} {'>=' if low_ok else '>'} 0, got {value!r}")
     if metric not in METRICS:
         raise InputError(f"Expected metric in {METRICS}, got {metric!r}")
+    density_weight = resolve_density_weight(objective, density_weight)
     layout = Layout(K, d, objective, encoding, metric)
 
     pv = ParameterVector(d, T)
@@ -359,15 +383,17 @@ def build_problem(n_components: int, n_dims: int, n_samples: int, objective: str
         terms, g = component_terms(theta_sx, layout, cov_floor, stab_sx[0], delta, stab_sx[1])
         comp = ca.Function("components", [theta_sx, *stab_sx], [terms, g],
                            ["theta", "margin", "metric"], ["terms", "g"])
-        mapped = sample_function(layout, objective).map("samples", "serial", T, [2, 3], [0])
+        mapped = sample_function(layout, objective, density_weight).map("samples", "serial", T,
+                                                                          [2, 3], [0])
         terms_mx, g_mx = comp(theta, *stab_mx)
         f = mapped(X, Xd, xs, terms_mx) / T
         args = (layout, T, theta, p, X, Xd, xs, theta_sx, stab_sx, stab_mx, terms, g)
-        hess_lag = structured_hessian(*args)
-        gauss_newton = (lambda: gauss_newton_hessian(*args)) if objective == "mse" else None
+        hess_lag = structured_hessian(*args, density_weight=density_weight)
+        gauss_newton = ((lambda: gauss_newton_hessian(*args, density_weight=density_weight))
+                        if objective == "mse" else None)
     lbg, ubg, minor_rows = constraint_bounds(layout, delta)
     eval_fg = ca.Function("eval_fg", [theta, p], [f, g_mx], ["theta", "p"], ["f", "g"])
-    return SEDSProblem(layout, T, float(margin), float(delta), float(cov_floor),
+    return SEDSProblem(layout, T, float(margin), float(delta), float(cov_floor), density_weight,
                        {"x": theta, "p": p, "f": f, "g": g_mx}, lbg, ubg, eval_fg, minor_rows,
                        *hess_lag, gauss_newton)
 

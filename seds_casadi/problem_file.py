@@ -109,6 +109,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
     },
     "objective": {
         "kind": Key((str,), "em", _one_of(OBJECTIVE_KINDS)),
+        "density_weight": Key(NUMBER, None, _nonneg),
     },
     "constraints": {
         "margin": Key(NUMBER, None, _nonneg),
@@ -255,6 +256,12 @@ def _check_consistency(spec: ProblemSpec) -> None:
             k in spec.raw_sections for k in ("constraints", "solver", *PASSTHROUGH)):
         raise ProblemFileError(
             f"{path}: [objective] kind 'em' (unconstrained GMR) takes no [constraints] or [solver]"
+        )
+    weight = spec["objective"]["density_weight"]
+    if weight is not None and spec["objective"]["kind"] != "mse":
+        raise ProblemFileError(
+            f"{path}: [objective] density_weight: expected only with kind = 'mse' (the density "
+            f"term of SEDS-MSE), got kind = {spec['objective']['kind']!r}"
         )
     if model["seed"] + model["n_starts"] - 1 > SEED_MAX:
         raise ProblemFileError(

@@ -39,7 +39,7 @@ from .init import (
 )
 from .model import GMM, parameter_count
 from .parametrize import Scaling
-from .problem import DEFAULT_DELTA, build_problem
+from .problem import DEFAULT_DELTA, build_problem, resolve_density_weight
 from .solve import DEFAULT_MARGIN, SolveResult, solve
 from .stability import (
     LYAPUNOV_CHOICES,
@@ -228,13 +228,15 @@ class StartTask:
     out: Path
     log: object = None
     initial_guess: str = "regression"
+    density_weight: float | None = None
 
 
 @functools.lru_cache(maxsize=4)
-def _problem_for(K: int, d: int, T: int, objective: str, margin: float, encoding: str, mode: str):
+def _problem_for(K: int, d: int, T: int, objective: str, margin: float, encoding: str, mode: str,
+                 density_weight: float | None = None):
     """One built NLP per structure and process: serial starts and a worker's tasks share it."""
     return build_problem(K, d, T, objective=objective, margin=margin, encoding=encoding,
-                         metric=mode)
+                         metric=mode, density_weight=density_weight)
 
 
 def run_start(task: StartTask) -> tuple[SolveResult | None, str | None]:
@@ -242,7 +244,7 @@ def run_start(task: StartTask) -> tuple[SolveResult | None, str | None]:
     the project's own guess or numerics (:data:`START_FAILURES`)."""
     X, Xd, d = task.X, task.Xd, task.X.shape[1]
     problem = _problem_for(task.n_components, d, X.shape[0], task.objective, task.margin,
-                           task.encoding, task.mode)
+                           task.encoding, task.mode, task.density_weight)
     try:
         em = fit_em(X, Xd, task.n_components, attractor=task.attractor, random_state=task.seed,
                     reg_covar=task.reg_covar)
@@ -298,6 +300,7 @@ def multistart(X, Xd, attractor, n_components: int, *, objective: str = "likelih
                encoding: str = "auto", solver: str = "ipopt", solver_options: dict | None = None,
                reg_covar: float = DEFAULT_REG_COVAR, log=quiet,
                log_dir: Path | None = None, plan: MetricPlan | None = None,
+               density_weight: float | None = None,
                n_jobs: int = 1, initial_guess: str = "regression") -> FitOutcome:
     """Solve from ``n_starts`` EM seeds (``seed``, ``seed + 1``, ...) and keep the best.
 
@@ -315,6 +318,8 @@ def multistart(X, Xd, attractor, n_components: int, *, objective: str = "likelih
         Worker processes for the starts (:func:`run_tasks`); results equal the serial ones.
     initial_guess : {"regression", "algorithm1"}
         How each EM fit becomes a feasible start (:data:`~seds_casadi.init.INITIAL_GUESSES`).
+    density_weight : float, optional
+        MSE only: the density term's weight (:func:`~seds_casadi.problem.resolve_density_weight`).
 
     Returns
     -------
@@ -328,7 +333,7 @@ def multistart(X, Xd, attractor, n_components: int, *, objective: str = "likelih
     attractor = np.asarray(attractor, float)
     t_build = time.perf_counter()
     problem = _problem_for(n_components, X.shape[1], X.shape[0], objective, margin, encoding,
-                           plan.mode)
+                           plan.mode, density_weight)
     build_s = time.perf_counter() - t_build  # ~0 when this process built it before
     problem.solver(solver, solver_options)  # the user's options fail here, before any start
     with tempfile.TemporaryDirectory(prefix="seds-starts-") as tmp:
@@ -340,7 +345,7 @@ def multistart(X, Xd, attractor, n_components: int, *, objective: str = "likelih
                 tasks.append(StartTask(X, Xd, attractor, n_components, objective, margin, encoding,
                                        solver, solver_options, reg_covar, plan.mode, seed + s,
                                        label, P, out, None if log is quiet else log,
-                                       initial_guess))
+                                       initial_guess, density_weight))
         outputs = run_tasks(run_start, tasks, n_jobs, bar=log is not quiet,
                             what=f"K={n_components} starts")
         best, starts = None, []
@@ -423,7 +428,8 @@ def fit_seds(X, Xd, attractor, *, n_components: int | None = None, k_range=None,
              solver_options: dict | None = None, reg_covar: float = DEFAULT_REG_COVAR,
              log=quiet, log_dir: Path | None = None, lyapunov="identity",
              lyapunov_solve: str = "joint", n_jobs: int = 1,
-             init_model: GMM | None = None, initial_guess: str = "regression") -> FitOutcome:
+             init_model: GMM | None = None, initial_guess: str = "regression",
+             density_weight: float | None = None) -> FitOutcome:
     """SEDS at a fixed ``K`` (``n_components``) or with ``K`` chosen over ``k_range``.
 
     Parameters
@@ -442,16 +448,20 @@ def fit_seds(X, Xd, attractor, *, n_components: int | None = None, k_range=None,
         ``n_components``, ``k_range``, ``n_starts`` and ``seed`` are then not used.
     initial_guess : {"regression", "algorithm1"}
         How each EM fit becomes a feasible start (:data:`~seds_casadi.init.INITIAL_GUESSES`).
+    density_weight : float, optional
+        MSE only: the density term's weight (None: the default,
+        :data:`~seds_casadi.problem.DEFAULT_DENSITY_WEIGHT`; 0: eq. 21 alone).
 
     Returns
     -------
     FitOutcome
     """
+    resolve_density_weight(objective, density_weight)  # cheap checks first
     if init_model is not None:
         return warm_start_fit(X, Xd, attractor, init_model, objective=objective, margin=margin,
                               encoding=encoding, solver=solver, solver_options=solver_options,
                               log=log, log_dir=log_dir, lyapunov=lyapunov,
-                              lyapunov_solve=lyapunov_solve)
+                              lyapunov_solve=lyapunov_solve, density_weight=density_weight)
     n_jobs = check_positive_int("n_jobs", n_jobs)
     check_initial_guess(initial_guess)  # cheap checks first
     if (n_components is None) == (k_range is None):
@@ -475,7 +485,8 @@ def fit_seds(X, Xd, attractor, *, n_components: int | None = None, k_range=None,
             f"({100 * info['fraction_away_identity']:.1f}% with P = I)")
     common = dict(objective=objective, n_starts=n_starts, seed=seed, margin=margin,
                   encoding=encoding, solver=solver, solver_options=solver_options,
-                  reg_covar=reg_covar, log=log, plan=plan, initial_guess=initial_guess)
+                  reg_covar=reg_covar, log=log, plan=plan, initial_guess=initial_guess,
+                  density_weight=density_weight)
     if n_components is not None:
         outcome = multistart(X, Xd, attractor, n_components, log_dir=log_dir, n_jobs=n_jobs,
                              **common)
@@ -534,9 +545,10 @@ def fit_seds(X, Xd, attractor, *, n_components: int | None = None, k_range=None,
 
 
 def warm_start_fit(X, Xd, attractor, init_model: GMM, *, objective: str = "likelihood",
-                   margin: float = DEFAULT_MARGIN, encoding: str = "minors", solver: str = "ipopt",
+                   margin: float = DEFAULT_MARGIN, encoding: str = "auto", solver: str = "ipopt",
                    solver_options: dict | None = None, log=quiet, log_dir: Path | None = None,
-                   lyapunov="identity", lyapunov_solve: str = "joint") -> FitOutcome:
+                   lyapunov="identity", lyapunov_solve: str = "joint",
+                   density_weight: float | None = None) -> FitOutcome:
     """Retrain from a previous model on all the demos given (old and new): one solve at its ``K``.
 
     The model is only the starting point (a model file holds no data).  It must be a feasible
@@ -573,7 +585,8 @@ def warm_start_fit(X, Xd, attractor, init_model: GMM, *, objective: str = "likel
     initial, note = from_model(init_model, attractor, margin, headroom, P)
     log(f"warm start from the previous model (K={K}): {note['message']}")
     t_build = time.perf_counter()
-    problem = _problem_for(K, d, X.shape[0], objective, margin, encoding, plan.mode)
+    problem = _problem_for(K, d, X.shape[0], objective, margin, encoding, plan.mode,
+                           density_weight)
     build_s = time.perf_counter() - t_build
     with tempfile.TemporaryDirectory(prefix="seds-warm-") as tmp:
         with warnings.catch_warnings():

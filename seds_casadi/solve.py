@@ -186,7 +186,7 @@ def solve(X, Xd, attractor, initial: GMM, *, objective: str = "likelihood",
     margin : float
         ``Vdot <= -margin V`` per component, user units (1/time).
     encoding : {"auto", "minors", "cholesky"}
-        ``"auto"``: :func:`~seds_casadi.stability.resolve_encoding` (minors up to 2-D).
+        ``"auto"``: :func:`~seds_casadi.stability.resolve_encoding` (Cholesky).
     solver : {"ipopt", "ipopt-lbfgs", "sqp"}
     solver_options : dict, optional
         The solver's own options (see :meth:`SEDSProblem.solver`).
@@ -466,7 +466,7 @@ def _assemble_result(setup: _Setup, run: _Run, model: GMM, status: str, source: 
               "returned_iterate": source, "adjusted_initial": setup.adjusted,
               "scaling": {"pos": setup.scaling.pos, "vel": setup.scaling.vel},
               "delta": setup.problem.delta, "cov_floor": setup.problem.cov_floor,
-              "encoding": encoding, "lyapunov": metric,
+              "density_weight": setup.problem.density_weight, "encoding": encoding, "lyapunov": metric,
               "metric": None if model.lyapunov is None else model.lyapunov.tolist(),
               "seed": seed, "solver_options": solver_options or {}, "error": run.error_text,
               "python": sys.version.split()[0]},

@@ -258,14 +258,16 @@ def minors_constraints(A, P, margin, d: int) -> list:
 def resolve_encoding(encoding: str, d: int) -> str:
     """The encoding used for ``encoding`` in ``d`` dimensions.
 
-    ``"auto"`` is ``"minors"`` for ``d <= 2`` and ``"cholesky"`` for ``d >= 3``: the ``j``-th
-    minor is a polynomial of degree ``j`` in ``A_k``, and in 3-D and 4-D the minors encoding
-    ended at the iteration limit on many more fits than the Cholesky encoding
-    (docs/benchmarks.md, convergence matrix); in 2-D both converge and the minors encoding
-    is the paper's.
+    ``"auto"`` is ``"cholesky"`` in every dimension.  The minors are polynomials of degree
+    ``j`` in ``A_k`` whose gradients vanish where ``-(A_k + A_k^T) - margin I`` nears 0, which
+    is where an optimum that pushes against stability lies: with the minors, LASA
+    SEDS-Likelihood fits ended at the iteration limit, Infeasible_Problem_Detected or
+    Restoration_Failed on 20 of 300 shape x K cases (3-D / 4-D: 7 of 26), and the same 20
+    ended "optimal" with the Cholesky encoding (docs/benchmarks.md, convergence matrix).
+    ``"minors"`` stays available: it is the paper's encoding.
     """
     if encoding == "auto":
-        return "minors" if d <= 2 else "cholesky"
+        return "cholesky"
     if encoding not in ENCODINGS:
         raise InputError(f"Expected encoding in {ENCODING_CHOICES}, got {encoding!r}")
     return encoding

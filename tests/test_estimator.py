@@ -131,14 +131,16 @@ def test_verify_is_one_thing_whatever_was_imported_first():
 
 
 def test_identity_metric_reproduces_the_solve_before_the_stability_module():
-    """K = 6 Angle likelihood: the objective the code gave before P could be learned."""
+    """K = 6 Angle likelihood: the objective the code gave before P could be learned (with
+    the encoding it then used)."""
     from seds_casadi import load_lasa, protocol_p1
     from seds_casadi.init import fit_em, stabilize
     from seds_casadi.solve import solve
 
     demos = protocol_p1(load_lasa("Angle"))
     em = fit_em(demos.X, demos.Xd, 6, attractor=demos.target, random_state=0)
-    result = solve(demos.X, demos.Xd, demos.target, stabilize(em, demos.target, margin=1e-3))
+    result = solve(demos.X, demos.Xd, demos.target, stabilize(em, demos.target, margin=1e-3),
+                   encoding="minors")
     assert result.status == "optimal" and result.iterations == 81
     assert abs(result.objective_value - 12.947249657902104) <= 1e-8  # recorded at commit f2be568
 
@@ -148,9 +150,11 @@ def test_learned_metric_on_lasa_is_certified_and_more_accurate_than_identity():
     from seds_casadi.metrics import eq23
 
     demos = protocol_p1(load_lasa("Angle"))
-    # the published comparison's setup (bench_lyapunov.py): the paper's Algorithm 1 for P = I
-    plain = SEDS(n_components=6, initial_guess="algorithm1").fit(demos)
-    learned = SEDS(n_components=6, lyapunov="learned", initial_guess="algorithm1").fit(demos)
+    # the published comparison's setup (bench_lyapunov.py): the paper's Algorithm 1 start and
+    # minors encoding
+    paper = {"initial_guess": "algorithm1", "encoding": "minors"}
+    plain = SEDS(n_components=6, **paper).fit(demos)
+    learned = SEDS(n_components=6, lyapunov="learned", **paper).fit(demos)
     assert learned.verification_.certified and learned.model_.lyapunov is not None
     assert "learned Lyapunov metric" in learned.verification_.statement
     e_plain = eq23(demos.Xd, plain.predict(demos.X))

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from seds_casadi.exceptions import InputError
-from seds_casadi.objectives import numpy_objective
+from seds_casadi.objectives import numpy_gating_density, numpy_objective
 from seds_casadi.parametrize import Scaling, blocks_from_theta, model_from_blocks
 from seds_casadi.problem import build_problem
 from tests.test_parametrize import random_theta
@@ -37,6 +37,9 @@ def test_casadi_objective_equals_numpy(objective, K, d):
         sr = np.stack([np.eye(d)] * K) if sr is None else sr
         model = model_from_blocks(priors, mu, sx, A, sr, np.zeros(d))
         ref = numpy_objective(model, Xs, Xds, objective)
+        if objective == "mse":
+            assert pb.density_weight > 0
+            ref += pb.density_weight * numpy_gating_density(model, Xs)
         assert abs(f - ref) <= TOL_EXACT * max(1.0, abs(ref))
 
 
@@ -115,10 +118,36 @@ def test_gauss_newton_hessian_is_the_exact_one_at_zero_residual(encoding):
     lam_g = rng.standard_normal(pb.lbg.size)
     H_auto = np.asarray(auto(setup.theta0, setup.p, lam_g))
     H_gn = np.asarray(pb.gauss_newton[1](setup.theta0, setup.p, 0.7, lam_g))
-    assert float(setup.eval_fg(setup.theta0)[0]) <= 1e-20  # the residual really is zero
+    density = pb.density_weight * numpy_gating_density(setup.scaling.model_to_scaled(model),
+                                                       setup.Xs)
+    assert pb.density_weight > 0 and density != 0  # the density term's exact Hessian is in H_gn
+    residual_part = float(setup.eval_fg(setup.theta0)[0]) - density
+    assert abs(residual_part) <= 1e-12  # the residual really is zero
     assert np.abs(H_gn - H_auto).max() <= TOL_EXACT * max(1.0, np.abs(H_auto).max())
     # away from zero residual they differ: the test above is not comparing a thing to itself
     theta = setup.theta0 + 0.3 * rng.standard_normal(setup.theta0.size)
     gap = np.abs(np.asarray(pb.gauss_newton[1](theta, setup.p, 0.7, lam_g))
                  - np.asarray(auto(theta, setup.p, lam_g))).max()
     assert gap > 1e3 * TOL_EXACT
+
+
+def test_density_weight_zero_is_eq21_alone_and_bad_weights_are_refused():
+    rng = np.random.default_rng(3)
+    T, d, K = 30, 2, 2
+    X, Xd, attractor = _data(rng, T, d)
+    pb = build_problem(K, d, T, objective="mse", margin=0.1, density_weight=0.0)
+    assert pb.density_weight == 0.0
+    sc = Scaling.from_data(X, Xd, attractor)
+    Xs, Xds = sc.data(X, Xd)
+    theta = random_theta(pb.layout, rng)
+    priors, mu, sx, A, _ = blocks_from_theta(theta, pb.layout, pb.cov_floor, pb.margin * sc.rate,
+                                             pb.delta)
+    model = model_from_blocks(priors, mu, sx, A, np.stack([np.eye(d)] * K), np.zeros(d))
+    ref = numpy_objective(model, Xs, Xds, "mse")
+    assert abs(float(pb.eval_fg(theta, pb.parameters(X, Xd, sc))[0]) - ref) <= TOL_EXACT * max(1, ref)
+    assert build_problem(K, d, T, objective="likelihood").density_weight == 0.0
+    for objective, weight, match in (("mse", -1e-3, ">= 0"), ("mse", float("nan"), ">= 0"),
+                                     ("likelihood", 1e-3, "belongs to 'mse'"),
+                                     ("mse", "heavy", "as a number")):
+        with pytest.raises(InputError, match=match):
+            build_problem(K, d, T, objective=objective, density_weight=weight)

@@ -80,26 +80,18 @@ def test_em_with_solver_section_is_rejected(tmp_path, capsys):
     assert "takes no [constraints] or [solver]" in capsys.readouterr().err
 
 
-KNOWN_NOT_CONVERGING = {
-    "lasa_sine_mse.toml": "known: the best of its 3 SEDS-MSE starts stops at the iteration limit "
-                          "(500, objective 6.08; exit 2); the solver issue tracks every default "
-                          "solve ending optimal",
-}
-
-
-def _bundled_problems():
-    for problem in sorted((ROOT / "problems").glob("*.toml")):
-        reason = KNOWN_NOT_CONVERGING.get(problem.name)
-        marks = [pytest.mark.xfail(strict=True, reason=reason)] if reason else []
-        yield pytest.param(problem, id=problem.stem, marks=marks)
-
-
 @pytest.mark.slow
-@pytest.mark.parametrize("problem", list(_bundled_problems()))
+@pytest.mark.parametrize("problem", sorted((ROOT / "problems").glob("*.toml")),
+                         ids=lambda p: p.stem)
 def test_bundled_problems_solve(tmp_path, problem):
-    proc = run_cli("solve", str(problem), "--out", str(tmp_path / problem.stem))
+    """Every shipped problem file runs; every SEDS one ends "optimal" (the GMR one has no
+    certificate: exit 1 is its honest verdict)."""
+    out = tmp_path / problem.stem
+    proc = run_cli("solve", str(problem), "--out", str(out))
     expected = (0, 1) if "gmr" in problem.stem else (0,)
     assert proc.returncode in expected, (problem.name, proc.stderr)
+    if "gmr" not in problem.stem:
+        assert json.loads((out / "solve.json").read_text())["status"] == "optimal", problem.name
 
 
 def test_k_range_reports_the_bic_curve(tmp_path):

@@ -66,6 +66,10 @@ BAD = [
     (GOOD + "[constraints]\nlyapunov = [[1.0, 0.0]]\n", "lyapunov: expected .*square matrix"),
     (GOOD + '[constraints]\nlyapunov_solve = "both"\n', "lyapunov_solve: expected one of"),
     ("title = 1\n" + GOOD, "top-level key 'title'"),
+    (GOOD.replace('kind = "em"', 'kind = "likelihood"\ndensity_weight = 0.01'),
+     r"\[objective\] density_weight: expected only with kind = 'mse'"),
+    (GOOD.replace('kind = "em"', 'kind = "mse"\ndensity_weight = -1'),
+     r"density_weight: expected a finite number >= 0"),
 ]
 
 

@@ -57,7 +57,9 @@ def test_logs_and_solve_json(linear_demos, tmp_path):
     assert info["timings"]["build_s"] > 0 and info["timings"]["solve_s"] > 0
     assert info["versions"]["casadi"] and info["info"]["seed"] == 3
     assert info["n_parameters"] == 2 * (1 + 2 * 2 * 3)
-    assert info["min_minor"] >= res.info["delta"] * (1 - TOL_SOLVER)
+    # the default encoding is stable by construction: no minors to report
+    assert res.info["encoding"] == "cholesky" and info["min_minor"] is None
+    assert max(info["lambda_max"]) <= -res.margin * (1 - TOL_SOLVER)
     assert info["log_path"].endswith("ipopt.log")
 
 
@@ -141,10 +143,9 @@ def test_property_certified_and_improving(seed, K, objective, nonlinear, margin)
     _check_certified_and_improving(seed, K, objective, nonlinear, margin)
 
 
-@pytest.mark.xfail(strict=True, reason="known: SEDS-MSE with two components on linear data stalls "
-                   "in a flat valley (500 iterations, objective still decreasing); the solver "
-                   "issue tracks every default solve ending optimal")
-def test_known_mse_stall_on_redundant_components():
+def test_mse_on_redundant_components_converges():
+    """Two components on linear data: eq. 21 alone stalled here in a flat valley (500
+    iterations, objective still decreasing); the density term gives it a minimum."""
     _check_certified_and_improving(366, 2, "mse", False, 1e-3)
 
 
@@ -162,9 +163,10 @@ def _check_certified_and_improving(seed, K, objective, nonlinear, margin):
     guess = _guess(demos, K, margin=margin, seed=seed)
     res = solve(demos.X, demos.Xd, demos.target, guess, objective=objective, margin=margin)
     assert verify(res.model, margin=margin, rollouts=False).certified
-    assert res.objective_value <= res.initial_objective_value
+    # what the NLP minimises (for MSE: eq. 21 plus the density term), in scaled units
+    assert res.info["objective_scaled"] <= res.info["initial_objective_scaled"]
     assert res.status == "optimal"
-    assert res.objective_value < res.initial_objective_value
+    assert res.info["objective_scaled"] < res.info["initial_objective_scaled"]
 
 
 def test_sweep_survives_a_failing_start_and_says_so(monkeypatch):
