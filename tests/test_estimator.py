@@ -40,6 +40,9 @@ def test_mse_objective_fits_too():
     est = SEDS(n_components=2, objective="mse").fit(DEMOS)
     assert est.verification_.certified
     assert eq23(DEMOS.Xd, est.predict(DEMOS.X)) < 0.1  # measured 0.028
+    assert est.solve_result_.info["density_weight"] == 1e-3 and est.solve_result_.status == "optimal"
+    plain = SEDS(n_components=2, objective="mse", density_weight=0.0).fit(DEMOS)
+    assert plain.solve_result_.info["density_weight"] == 0.0  # eq. 21 alone on request
 
 
 def test_init_only_stores_and_params_round_trip():
@@ -69,6 +72,8 @@ def test_unknown_keyword_arguments_are_rejected():
     ({}, (DEMOS.X,), "Expected Xd"),
     ({}, (DEMOS.X, DEMOS.Xd[:-1]), "Xd with shape"),
     ({}, (DEMOS.X, DEMOS.Xd, [0.0]), "attractor with shape"),
+    ({"density_weight": 1e-3}, (DEMOS,), "density_weight = 0 for objective 'likelihood'"),
+    ({"objective": "mse", "density_weight": -1.0}, (DEMOS,), "density_weight >= 0"),
 ])
 def test_bad_fit_inputs(kwargs, args, match):
     with pytest.raises(InputError, match=match):

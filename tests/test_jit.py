@@ -53,3 +53,16 @@ def test_jit_off_returns_the_function(kernel, monkeypatch):
     monkeypatch.setenv("SEDS_CASADI_JIT", "0")
     assert jit.compiled(kernel) is kernel
     assert isinstance(jit.compiled(kernel), ca.Function)
+
+
+def test_kernels_above_the_size_cap_are_interpreted(kernel, tmp_path, monkeypatch):
+    monkeypatch.setenv("SEDS_CASADI_JIT", "1")
+    monkeypatch.setenv("SEDS_CASADI_CACHE_DIR", str(tmp_path))
+    monkeypatch.setenv("CC", str(tmp_path / "no-such-compiler"))  # a compile attempt would warn
+    cap = jit.MAX_INSTRUCTIONS
+    monkeypatch.setattr(jit, "MAX_INSTRUCTIONS", kernel.n_instructions() - 1)
+    assert jit.compiled(kernel) is kernel
+    assert not list(tmp_path.glob("*.so"))
+    # the 3-D K = 8 MSE kernel is one the cap keeps from the compiler
+    big = sample_derivatives_function(Layout(8, 3, "mse", "cholesky"), "mse", 1e-3)
+    assert big.n_instructions() > cap > kernel.n_instructions()
