@@ -32,7 +32,7 @@ MAX_INSTRUCTIONS = 60_000
 """Largest kernel compiled (CasADi instructions); bigger ones are interpreted.
 
 The C compiler's time grows faster than the kernel: the MSE Hessian kernel of K = 6 in 2-D
-(21k instructions) compiles in ~11 s, while those of 3-D and 4-D models with K = 8..10
+(21k instructions) compiles in ~45 s on an idle core, while those of 3-D and 4-D models with K = 8..10
 (110k-440k) kept ``cc -O2`` busy for over 5 minutes each (stopped there), longer than the
 interpreter needs for the whole solve (3-D, K = 10: 79 iterations in 38 s).  The cap admits
 the MSE kernels up to K = 10 in 2-D, K = 5 in 3-D, K = 3 in 4-D.
