@@ -97,20 +97,25 @@ def gauss_newton_hessian(layout: Layout, T: int, theta, p, X, Xd, xs, theta_sx, 
     """
     jac_r = compiled(residual_jacobian_function(layout)).map("residual_jac", "serial", T, [2, 3], [])
     jac_fun = ca.Function("components_jac", [theta_sx, *stab_sx], [ca.jacobian(terms, theta_sx)])
-    h2_fun = _terms_curvature(theta_sx, stab_sx, terms, g)
     terms_mx = ca.Function("components_terms", [theta_sx, *stab_sx], [terms])(theta, *stab_mx)
     lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", g.shape[0])
     jac = jac_fun(theta, *stab_mx)
     # [J_1 | ... | J_T] (d x n_terms T) rearranged to B (n_terms x T d), B B^T = sum_t J_t^T J_t:
     # one dense product instead of T small ones
     B = ca.reshape(jac_r(X, Xd, xs, terms_mx).T, terms.shape[0], T * layout.n_dims)
-    inner, a = B @ B.T, ca.MX.zeros(terms.shape[0], 1)
-    if density_weight > 0:
+    inner = B @ B.T
+    if density_weight > 0:  # the density term's exact Hessian, through terms(theta)
         dens = compiled(sample_derivatives_function(layout, "density")).map(
             "density_derivatives", "serial", T, [2, 3], [0, 1])
         grad_d, hess_d = dens(X, Xd, xs, terms_mx)
-        inner, a = inner + density_weight * hess_d, density_weight * grad_d
-    hess = lam_f * (jac.T @ inner @ jac) / T + h2_fun(theta, *stab_mx, lam_f * a / T, lam_g)
+        inner = inner + density_weight * hess_d
+        curvature = _terms_curvature(theta_sx, stab_sx, terms, g)(
+            theta, *stab_mx, lam_f * density_weight * grad_d / T, lam_g)
+    else:  # eq. 21 alone: only the constraints' curvature
+        lam_sx = ca.SX.sym("lam_g", g.shape[0])
+        curvature = ca.Function("minors_hess", [theta_sx, *stab_sx, lam_sx],
+                                [ca.hessian(ca.dot(lam_sx, g), theta_sx)[0]])(theta, *stab_mx, lam_g)
+    hess = lam_f * (jac.T @ inner @ jac) / T + curvature
     return _lagrangian_functions(theta, p, lam_f, lam_g, hess)
 
 

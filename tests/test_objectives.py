@@ -151,3 +151,23 @@ def test_density_weight_zero_is_eq21_alone_and_bad_weights_are_refused():
                                      ("mse", "heavy", "as a number")):
         with pytest.raises(InputError, match=match):
             build_problem(K, d, T, objective=objective, density_weight=weight)
+
+
+def test_gauss_newton_hessian_without_the_density_term_is_exact_at_zero_residual():
+    from seds_casadi.solve import _Setup
+    from seds_casadi.zoo import random_certified
+
+    rng = np.random.default_rng(6)
+    model = random_certified(2, 2, seed=5)
+    X = rng.standard_normal((30, 2)) * 3
+    pb = build_problem(2, 2, 30, objective="mse", margin=1e-3, encoding="minors",
+                       density_weight=0.0)
+    setup = _Setup.create(pb, X, model.velocity(X), model.attractor, model, 1e-3)
+    assert float(setup.eval_fg(setup.theta0)[0]) <= 1e-20  # eq. 21 alone: zero at the model
+    x, pp, lam = pb.nlp["x"], pb.nlp["p"], ca.MX.sym("lam", pb.lbg.size)
+    auto = ca.Function("auto", [x, pp, lam], [ca.hessian(0.7 * pb.nlp["f"] + ca.dot(lam, pb.nlp["g"]),
+                                                         x)[0]])
+    lam_g = rng.standard_normal(pb.lbg.size)
+    H_auto = np.asarray(auto(setup.theta0, setup.p, lam_g))
+    H_gn = np.asarray(pb.gauss_newton[1](setup.theta0, setup.p, 0.7, lam_g))
+    assert np.abs(H_gn - H_auto).max() <= TOL_EXACT * max(1.0, np.abs(H_auto).max())
