@@ -1,13 +1,13 @@
 """Compiled per-sample kernels: CasADi-generated C, built once, cached on disk by a hash.
 
 The NLP maps small per-sample SX Functions over the data; CasADi's virtual machine evaluates
-them about 4x slower than the same code compiled (measured on the MSE Hessian kernel,
-``benchmarks/bench_jit.py``).  :func:`compiled` returns an external Function built from the
-generated C.  External Functions carry no derivatives here, so only kernels that are
-evaluated and never differentiated are compiled: the per-sample Hessian terms, up to
-:data:`MAX_INSTRUCTIONS` (the compiler's time outgrows the gain beyond it).  The cache
-key is the SHA-256 of the C source, the compiler command and the
-CasADi version, so a kernel is compiled once per model structure ``(K, d, objective, ...)``
+them several times slower than the same code compiled (``benchmarks/bench_jit.py``).
+:func:`compiled` returns an external Function built from the generated C.  External
+Functions carry no derivatives here, so only kernels that are evaluated and never
+differentiated are compiled: the MSE's Hessian weights and gradient, the direction
+objective's per-sample Hessian, up to :data:`MAX_INSTRUCTIONS` (the compiler's time outgrows
+the gain beyond it).  The cache key is the SHA-256 of the C source, the compiler command and
+the CasADi version, so a kernel is compiled once per model structure ``(K, d, objective, ...)``
 and every data set, process and run after that loads it.  Without a working C compiler it
 falls back to the interpreter with one warning.
 
@@ -31,11 +31,11 @@ CFLAGS = ("-O2", "-shared", "-fPIC")
 MAX_INSTRUCTIONS = 60_000
 """Largest kernel compiled (CasADi instructions); bigger ones are interpreted.
 
-The C compiler's time grows faster than the kernel: the MSE Hessian kernel of K = 6 in 2-D
-(21k instructions) compiles in ~45 s on an idle core, while those of 3-D and 4-D models with K = 8..10
-(110k-440k) kept ``cc -O2`` busy for over 5 minutes each (stopped there), longer than the
-interpreter needs for the whole solve (3-D, K = 10: 79 iterations in 38 s).  The cap admits
-the MSE kernels up to K = 10 in 2-D, K = 5 in 3-D, K = 3 in 4-D.
+The C compiler's time grows faster than the kernel: a per-sample Hessian in the packed terms of
+K = 6 in 2-D (21k instructions) compiles in ~45 s on an idle core, while those of 3-D and 4-D
+models with K = 8..10 (110k-440k) kept ``cc -O2`` busy for over 5 minutes each (stopped
+there).  The MSE's natural-parameter kernels stay far below the cap (about 1k instructions
+at K = 6 in 2-D); the direction objective's per-sample Hessian is the one it limits.
 """
 _warned: set = set()
 _loaded: dict = {}

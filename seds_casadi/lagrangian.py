@@ -1,23 +1,33 @@
-"""Objective graphs with structured exact Hessians of the Lagrangian (CasADi MX).
+"""Objective graphs with structured gradients and exact Hessians of the Lagrangian (CasADi MX).
 
-Each builder returns the Ipopt form (upper triangle) and the full symmetric form (for
-sqpmethod) of ``lam_f * Hess f + Hess (lam_g . g)``; docs/theory.md section 4 derives them.
+Each builder returns an :class:`ObjectiveGraph`: the objective and constraints, the gradient
+handed to Ipopt, and the Ipopt form (upper triangle) and full symmetric form (for sqpmethod)
+of ``lam_f * Hess f + Hess (lam_g . g)``; docs/theory.md section 4 derives them.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from dataclasses import dataclass
+
 import casadi as ca
 
 from .jit import compiled
-from .objectives import (
-    feature_function,
+from .natural import (
+    feature_functions,
+    gating_feature_functions,
     gram_scatter,
+    mse_natural_parameters,
+    mse_sample_gradient,
+    mse_sample_loss,
+    mse_sample_weights,
+    mse_scatter,
     n_features,
+    n_gating_features,
     natural_parameters,
     pair_weights,
-    residual_jacobian_function,
-    sample_derivatives_function,
 )
+from .objectives import sample_derivatives_function
 from .parametrize import Layout
 
 
@@ -26,9 +36,36 @@ def stability_symbols(layout: Layout) -> tuple:
     return ca.SX.sym("margin"), ca.SX.sym("metric", layout.n_dims ** 2)
 
 
+@dataclass
+class ObjectiveGraph:
+    """What a graph builder hands to :func:`seds_casadi.problem.build_problem`.
+
+    Attributes
+    ----------
+    f, g : casadi.MX
+        Objective and constraints in ``(theta, p)``.
+    grad_f : casadi.Function or None
+        ``(x, p) -> (f, grad_f)`` from the structure, for Ipopt (None: CasADi's AD).
+    hessians : (casadi.Function, casadi.Function)
+        Upper-triangle (Ipopt) and full (sqpmethod) Hessian of the Lagrangian.
+    gauss_newton : callable or None
+        Builds the Gauss-Newton pair (MSE only).
+    """
+
+    f: ca.MX
+    g: ca.MX
+    grad_f: ca.Function | None
+    hessians: tuple
+    gauss_newton: Callable | None = None
+
+
+def _grad_f_function(theta, p, f, grad) -> ca.Function:
+    return ca.Function("nlp_grad_f", [theta, p], [f, grad], ["x", "p"], ["f", "grad_f_x"])
+
+
 def likelihood_graph(layout: Layout, T: int, theta, p, X, Xd, xs, floor: float, delta: float,
-                     stab_mx: tuple):
-    """Objective, constraints and a structured exact Hessian of the Lagrangian (MX).
+                     stab_mx: tuple) -> ObjectiveGraph:
+    """Objective, constraints, gradient and a structured exact Hessian of the Lagrangian (MX).
 
     ``stab_mx`` is ``(margin, vec P)`` taken from ``p``.
     """
@@ -45,14 +82,15 @@ def likelihood_graph(layout: Layout, T: int, theta, p, X, Xd, xs, floor: float, 
     j_fun = ca.Function("natural_jac", inputs, [ca.jacobian(vec_r, th)])
     h2_fun = ca.Function("natural_hess", [*inputs, a_sx, lam_sx],
                          [ca.hessian(ca.dot(a_sx, vec_r) + ca.dot(lam_sx, g_sx), th)[0]])
-    feats = feature_function(layout.n_dims).map("features", "serial", T, [2], [])
+    vjp = ca.Function("natural_vjp", [*inputs, a_sx], [ca.gradient(ca.dot(a_sx, vec_r), th)])
+    feats, moments = (fn.map(fn.name(), "serial", T, [2], []) for fn in feature_functions(layout.n_dims))
     eta = ca.SX.sym("eta", K)
     lse = ca.Function("lse", [eta], [ca.logsumexp(eta)]).map("lse", "serial", T, [], [0])
     soft = ca.Function("softmax", [eta], [ca.exp(eta - ca.logsumexp(eta))]).map(T)
     pairs = pair_weights(K).map(T)
-    scatter = gram_scatter(n_f, K)
+    scatter = gram_scatter(2 * layout.n_dims + 1, K)
 
-    psi, psi2 = feats(X, Xd, xs)
+    psi, psi4 = feats(X, Xd, xs), moments(X, Xd, xs)
     vr, g_mx = r_fun(theta, xs, *stab_mx)
     eta_t = ca.reshape(vr, n_f, K).T @ psi  # (K, T)
     f = -lse(eta_t) / T
@@ -60,16 +98,14 @@ def likelihood_graph(layout: Layout, T: int, theta, p, X, Xd, xs, floor: float, 
     lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", ng)
     h_t = soft(eta_t)
     grad_r = -(psi @ h_t.T) / T
-    gram = psi2 @ pairs(h_t).T
+    gram = psi4 @ pairs(h_t).T
     n = n_f * K
     h_rr = -ca.reshape(ca.mtimes(scatter, ca.vec(gram)), n, n) / T
     jac = j_fun(theta, xs, *stab_mx)
     hess = lam_f * (jac.T @ h_rr @ jac) + h2_fun(theta, xs, *stab_mx, lam_f * ca.vec(grad_r), lam_g)
-    hess_lag = ca.Function("nlp_hess_l", [theta, p, lam_f, lam_g], [ca.triu(hess)],
-                           ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])
-    hess_full = ca.Function("nlp_hess_l", [theta, p, lam_f, lam_g], [hess],
-                            ["x", "p", "lam_f", "lam_g"], ["hess_gamma_x_x"])
-    return f, g_mx, (hess_lag, hess_full)
+    grad = vjp(theta, xs, *stab_mx, ca.vec(grad_r))
+    return ObjectiveGraph(f, g_mx, _grad_f_function(theta, p, f, grad),
+                          _lagrangian_functions(theta, p, lam_f, lam_g, hess))
 
 
 def _lagrangian_functions(theta, p, lam_f, lam_g, hess) -> tuple:
@@ -87,40 +123,65 @@ def _terms_curvature(theta_sx, stab_sx, terms, g) -> ca.Function:
                        [ca.hessian(ca.dot(a_sx, terms) + ca.dot(lam_sx, g), theta_sx)[0]])
 
 
-def gauss_newton_hessian(layout: Layout, T: int, theta, p, X, Xd, xs, theta_sx, stab_sx, stab_mx,
-                         terms, g, density_weight: float = 0.0):
-    """Gauss-Newton Hessian of the MSE Lagrangian: ``Jc^T (sum_t J_t^T J_t) Jc / T`` plus the
-    exact Hessians of the density term (weight ``density_weight``) and of the constraints,
-    ``Jc = d terms/dtheta`` and ``J_t`` the residual Jacobian in ``terms``.
+def mse_graph(layout: Layout, T: int, theta, p, X, Xd, xs, floor: float, delta: float,
+              stab_mx: tuple, density_weight: float) -> ObjectiveGraph:
+    """Objective, constraints and the exact Hessian of the MSE Lagrangian through the natural
+    parameters ``N = [vec S; vec A]`` (:func:`seds_casadi.natural.mse_natural_parameters`).
 
-    Positive semidefinite in the residual part, ~15 ms per evaluation at T = 700, K = 6.
+    The objective is the mapped :func:`~seds_casadi.natural.mse_sample_loss` of the logits
+    ``S^T phi``; its gradient ``J_N^T dJ/dN`` comes from
+    :func:`~seds_casadi.natural.mse_sample_gradient`.  The Hessian is
+    ``H = J_N^T H_NN J_N + d2/dtheta2 [a . N(theta) + lam_g . g(theta)]`` with ``H_NN`` the
+    objective's Hessian in ``N`` from three matrix products over the samples
+    (:func:`~seds_casadi.natural.mse_scatter`) and ``a = lam_f dJ/dN``.
+
+    Returns
+    -------
+    ObjectiveGraph
+        Its ``gauss_newton`` builds the Hessian pair with the residual's curvature dropped
+        (``J^T J`` plus the density term's exact Hessian).
     """
-    jac_r = compiled(residual_jacobian_function(layout)).map("residual_jac", "serial", T, [2, 3], [])
-    jac_fun = ca.Function("components_jac", [theta_sx, *stab_sx], [ca.jacobian(terms, theta_sx)])
-    terms_mx = ca.Function("components_terms", [theta_sx, *stab_sx], [terms])(theta, *stab_mx)
-    lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", g.shape[0])
-    jac = jac_fun(theta, *stab_mx)
-    # [J_1 | ... | J_T] (d x n_terms T) rearranged to B (n_terms x T d), B B^T = sum_t J_t^T J_t:
-    # one dense product instead of T small ones
-    B = ca.reshape(jac_r(X, Xd, xs, terms_mx).T, terms.shape[0], T * layout.n_dims)
-    inner = B @ B.T
-    if density_weight > 0:  # the density term's exact Hessian, through terms(theta)
-        dens = compiled(sample_derivatives_function(layout, "density")).map(
-            "density_derivatives", "serial", T, [2, 3], [0, 1])
-        grad_d, hess_d = dens(X, Xd, xs, terms_mx)
-        inner = inner + density_weight * hess_d
-        curvature = _terms_curvature(theta_sx, stab_sx, terms, g)(
-            theta, *stab_mx, lam_f * density_weight * grad_d / T, lam_g)
-    else:  # eq. 21 alone: only the constraints' curvature
-        lam_sx = ca.SX.sym("lam_g", g.shape[0])
-        curvature = ca.Function("minors_hess", [theta_sx, *stab_sx, lam_sx],
-                                [ca.hessian(ca.dot(lam_sx, g), theta_sx)[0]])(theta, *stab_mx, lam_g)
-    hess = lam_f * (jac.T @ inner @ jac) / T + curvature
-    return _lagrangian_functions(theta, p, lam_f, lam_g, hess)
+    K, d = layout.n_components, layout.n_dims
+    n_g = n_gating_features(d)
+    n_s, n = n_g * K, n_g * K + d * d * K
+    th, xs_sx = ca.SX.sym("theta", layout.size), ca.SX.sym("xs", d)
+    mg, pm = stability_symbols(layout)
+    N_sx, g_sx = mse_natural_parameters(th, xs_sx, layout, floor, mg, delta, pm)
+    inputs = [th, xs_sx, mg, pm]
+    phi, phi4 = (fn.map(fn.name(), "serial", T, [1], [])(X, xs)
+                 for fn in gating_feature_functions(d))
+    N, g_mx = ca.Function("mse_natural", inputs, [N_sx, g_sx])(theta, xs, *stab_mx)
+    logits = ca.reshape(N[:n_s], n_g, K).T @ phi  # (K, T)
+    loss = mse_sample_loss(layout, density_weight).map("mse_samples", "serial", T, [2, 4], [0])
+    f = loss(X, Xd, xs, logits, N[n_s:]) / T
+    jac = ca.Function("mse_natural_jac", inputs, [ca.jacobian(N_sx, th)])(theta, xs, *stab_mx)
+    a_sx, lam_sx = ca.SX.sym("a", n), ca.SX.sym("lam_g", g_sx.shape[0])
+    curvature = ca.Function("mse_natural_hess", [*inputs, a_sx, lam_sx],
+                            [ca.hessian(ca.dot(a_sx, N_sx) + ca.dot(lam_sx, g_sx), th)[0]])
+    scatter = mse_scatter(d, K)
+    vjp = ca.Function("mse_natural_vjp", [*inputs, a_sx], [ca.gradient(ca.dot(a_sx, N_sx), th)])
+    gradient = compiled(mse_sample_gradient(layout, density_weight)).map(
+        "mse_gradient", "serial", T, [2, 4], [0, 2])
+    loss_sum, g_s, g_a = gradient(X, Xd, xs, logits, N[n_s:])
+    grad = vjp(theta, xs, *stab_mx, ca.vertcat(ca.vec(phi @ g_s.T), g_a) / T)
+
+    def hessians(gauss_newton: bool) -> tuple:
+        weights = compiled(mse_sample_weights(layout, density_weight, gauss_newton)).map(
+            "mse_weights", "serial", T, [2, 4], [4])
+        c, w_sa, hh, g_s, g_a = weights(X, Xd, xs, logits, N[n_s:])
+        G = ca.vertcat(ca.vec(phi4 @ c.T), ca.vec(phi @ w_sa.T), ca.vec(phi @ hh.T))
+        h_nn = ca.reshape(ca.mtimes(scatter, G), n, n) / T
+        grad_n = ca.vertcat(ca.vec(phi @ g_s.T), g_a) / T
+        lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", g_sx.shape[0])
+        hess = lam_f * (jac.T @ h_nn @ jac) + curvature(theta, xs, *stab_mx, lam_f * grad_n, lam_g)
+        return _lagrangian_functions(theta, p, lam_f, lam_g, hess)
+
+    return ObjectiveGraph(f, g_mx, _grad_f_function(theta, p, loss_sum / T, grad), hessians(False),
+                          lambda: hessians(True))
 
 
 def structured_hessian(layout: Layout, T: int, theta, p, X, Xd, xs, theta_sx, stab_sx, stab_mx,
-                       terms, g, density_weight: float = 0.0):
+                       terms, g):
     """Exact Hessian of the Lagrangian through the packed terms ``terms(theta)``.
 
     ``H = Jc^T (sum_t d2l_t/dterms2) Jc / T + d2/dtheta2 [a . terms(theta) + lam_g . g(theta)]``
@@ -128,7 +189,7 @@ def structured_hessian(layout: Layout, T: int, theta, p, X, Xd, xs, theta_sx, st
     mapped objective costs ~0.5 s per evaluation at T = 700 (MSE on LASA: 140 s a solve);
     this one needs one mapped per-sample SX Hessian of size ``n_terms``.
     """
-    derivs = compiled(sample_derivatives_function(layout, layout.objective, density_weight)).map(
+    derivs = compiled(sample_derivatives_function(layout, layout.objective)).map(
         "sample_derivatives", "serial", T, [2, 3], [0, 1])
     jac_fun = ca.Function("components_jac", [theta_sx, *stab_sx], [ca.jacobian(terms, theta_sx)])
     h2_fun = _terms_curvature(theta_sx, stab_sx, terms, g)

@@ -131,7 +131,9 @@ def component_terms(theta, layout: Layout, floor: float, margin, delta: float, m
     return ca.vertcat(*parts), g
 
 
-def _unpack(terms, layout: Layout):
+def unpack_terms(terms, layout: Layout) -> list:
+    """``terms`` as one dict per component: ``cx`` (log weight and normalising constant),
+    ``mu``, ``cxinv``, ``A``, and for the likelihood ``cr``, ``crinv``."""
     d = layout.n_dims
     pos = 0
 
@@ -181,16 +183,6 @@ def check_density_weight(objective: str, density_weight: float) -> float:
     return w
 
 
-def density_sample_function(layout: Layout) -> ca.Function:
-    """One sample's negative log gating density ``(x, xd, xs, terms) -> loss`` (SX)."""
-    d = layout.n_dims
-    x, xd, xs = ca.SX.sym("x", d), ca.SX.sym("xd", d), ca.SX.sym("xs", d)
-    terms = ca.SX.sym("terms", packed_size(layout))
-    loss = -_log_gating_density(_unpack(terms, layout), x)
-    return ca.Function("density_sample", [x, xd, xs, terms], [loss],
-                       ["x", "xd", "xs", "terms"], ["loss"])
-
-
 def sample_function(layout: Layout, objective: str, density_weight: float = 0.0) -> ca.Function:
     """One sample's loss ``(x (d), xd (d), xs (d), terms) -> loss`` as an SX Function.
 
@@ -202,7 +194,7 @@ def sample_function(layout: Layout, objective: str, density_weight: float = 0.0)
     d = layout.n_dims
     x, xd, xs = ca.SX.sym("x", d), ca.SX.sym("xd", d), ca.SX.sym("xs", d)
     terms = ca.SX.sym("terms", packed_size(layout))
-    comps = _unpack(terms, layout)
+    comps = unpack_terms(terms, layout)
     ex = x - xs
     if objective == "likelihood":
         logs = []
@@ -224,35 +216,17 @@ def sample_function(layout: Layout, objective: str, density_weight: float = 0.0)
                        ["x", "xd", "xs", "terms"], ["loss"])
 
 
-def residual_jacobian_function(layout: Layout) -> ca.Function:
-    """One sample's MSE residual Jacobian ``J = d(f(x) - xd)/d terms``,
-    ``(x, xd, xs, terms) -> (d, n_terms)``.
-
-    Summing ``J^T J`` over the samples gives the Gauss-Newton Hessian of the MSE in ``terms``
-    (the residual-curvature term dropped, as in CasADi's sysid example).
-    """
-    d = layout.n_dims
-    x, xd, xs = ca.SX.sym("x", d), ca.SX.sym("xd", d), ca.SX.sym("xs", d)
-    terms = ca.SX.sym("terms", packed_size(layout))
-    r = _gmr_velocity(_unpack(terms, layout), x, xs) - xd
-    return ca.Function("mse_residual_jac", [x, xd, xs, terms], [ca.jacobian(r, terms)],
-                       ["x", "xd", "xs", "terms"], ["J"])
-
-
 def sample_derivatives_function(layout: Layout, objective: str,
                                 density_weight: float = 0.0) -> ca.Function:
     """One sample's loss gradient and Hessian in the packed ``terms``.
 
     ``(x, xd, xs, terms) -> (grad (n_terms, 1), hess (n_terms, n_terms))``; mapped and summed
     over the samples they give the exact objective Hessian by the chain rule through ``terms(theta)``.
-    ``objective = "density"`` differentiates :func:`density_sample_function`.
     """
     d = layout.n_dims
     x, xd, xs = ca.SX.sym("x", d), ca.SX.sym("xd", d), ca.SX.sym("xs", d)
     terms = ca.SX.sym("terms", packed_size(layout))
-    sample = (density_sample_function(layout) if objective == "density"
-              else sample_function(layout, objective, density_weight))
-    loss = sample(x, xd, xs, terms)
+    loss = sample_function(layout, objective, density_weight)(x, xd, xs, terms)
     hess, grad = ca.hessian(loss, terms)
     return ca.Function(f"{objective}_sample_derivatives", [x, xd, xs, terms], [grad, hess],
                        ["x", "xd", "xs", "terms"], ["grad", "hess"])
@@ -308,97 +282,3 @@ def numpy_objective(model: GMM, X, Xd, objective: str) -> float:
     U = Xd / np.sqrt(np.sum(Xd**2, axis=1, keepdims=True) + DIRECTION_EPS**2)
     cos = np.sum(F * U, axis=1) / np.sqrt(np.sum(F**2, axis=1) + DIRECTION_EPS**2)
     return float(np.mean(1.0 - cos))
-
-
-# ------------------------------------------------- likelihood in natural parameters
-# log(pi_k N(x) N(xd | x)) = psi(u) . r_k with u = [x - xi*; xd; 1] and psi the quadratic
-# monomials of u: the negative log-likelihood is -(1/T) sum_t logsumexp_k (Psi R)_tk, a
-# multinomial-logistic form whose Hessian in R is a weighted Gram matrix of Psi (matrix
-# products instead of per-sample AD; see docs/theory.md section 4).
-def n_features(n_dims: int) -> int:
-    """Quadratic monomials of ``u = [e; xd; 1]``: ``(2d + 1)(2d + 2) / 2``."""
-    n_u = 2 * n_dims + 1
-    return n_u * (n_u + 1) // 2
-
-
-def feature_function(n_dims: int) -> ca.Function:
-    """Per-sample ``(x, xd, xs) -> (psi (n_f), psi2 (n_f (n_f + 1) / 2))``."""
-    d = n_dims
-    x, xd, xs = ca.SX.sym("x", d), ca.SX.sym("xd", d), ca.SX.sym("xs", d)
-    u = ca.vertcat(x - xs, xd, 1)
-    n_u = 2 * d + 1
-    psi = ca.vertcat(*[u[a] * u[b] for a in range(n_u) for b in range(a, n_u)])
-    n_f = psi.shape[0]
-    psi2 = ca.vertcat(*[psi[a] * psi[b] for a in range(n_f) for b in range(a, n_f)])
-    return ca.Function("features", [x, xd, xs], [psi, psi2], ["x", "xd", "xs"],
-                       ["psi", "psi2"])
-
-
-def natural_parameters(theta, xs, layout: Layout, floor: float, margin, delta: float, metric=None):
-    """``R`` (n_f x K) with ``log(pi_k N_k(x, xd)) = psi(u) . R[:, k]``, and the minors ``g``.
-
-    Parameters
-    ----------
-    theta : casadi.SX, shape (layout.size, 1)
-    xs : casadi.SX, shape (n_dims, 1)
-        Attractor (scaled units).
-    """
-    if not layout.has_residual:
-        raise InputError("natural_parameters needs the likelihood layout (Sigma_r in theta)")
-    d = layout.n_dims
-    terms, g = component_terms(theta, layout, floor, margin, delta, metric)
-    comps = _unpack(terms, layout)
-    n_u = 2 * d + 1
-    cols = []
-    for c in comps:
-        Mx = ca.horzcat(c["cxinv"], ca.SX.zeros(d, d), -c["cxinv"] @ (c["mu"] - xs))
-        Mr = ca.horzcat(-c["crinv"] @ c["A"], c["crinv"], ca.SX.zeros(d, 1))
-        Q = Mx.T @ Mx + Mr.T @ Mr
-        const = c["cx"] + c["cr"]
-        r = []
-        for a in range(n_u):
-            for b in range(a, n_u):
-                if a == b:
-                    r.append(-0.5 * Q[a, a] + (const if a == n_u - 1 else 0))
-                else:
-                    r.append(-Q[a, b])
-        cols.append(ca.vertcat(*r))
-    return ca.horzcat(*cols), g
-
-
-def gram_scatter(n_f: int, n_components: int) -> ca.DM:
-    """Constant ``E`` with ``vec(H_RR) = E vec(S)``, ``S[(a,b), (k,j)] = sum_t w_kj psi_a psi_b``.
-
-    ``H_RR`` is the ``(n_f K) x (n_f K)`` Hessian in ``vec(R)`` (column-major: index
-    ``a + n_f k``); ``S`` rows run over ``a <= b`` and columns over ``k <= j``.
-    """
-    K = n_components
-    pair_ab = {}
-    for a in range(n_f):
-        for b in range(a, n_f):
-            pair_ab[(a, b)] = len(pair_ab)
-    pair_kj = {}
-    for k in range(K):
-        for j in range(k, K):
-            pair_kj[(k, j)] = len(pair_kj)
-    n_rows_s = len(pair_ab)
-    n = n_f * K
-    rows, cols = [], []
-    for k in range(K):
-        for j in range(K):
-            pk = pair_kj[(min(k, j), max(k, j))]
-            for a in range(n_f):
-                for b in range(n_f):
-                    i_h, j_h = a + n_f * k, b + n_f * j
-                    rows.append(i_h + n * j_h)
-                    cols.append(pair_ab[(min(a, b), max(a, b))] + n_rows_s * pk)
-    sp = ca.Sparsity.triplet(n * n, n_rows_s * len(pair_kj), rows, cols)
-    return ca.DM(sp, 1.0)
-
-
-def pair_weights(n_components: int) -> ca.Function:
-    """Per-sample ``h (K) -> w (K(K+1)/2)``, ``w_kj = delta_kj h_k - h_k h_j`` (``k <= j``)."""
-    h = ca.SX.sym("h", n_components)
-    w = [(h[k] if k == j else 0) - h[k] * h[j] for k in range(n_components)
-         for j in range(k, n_components)]
-    return ca.Function("pair_weights", [h], [ca.vertcat(*w)], ["h"], ["w"])

@@ -23,7 +23,13 @@ import numpy as np
 
 from ._checks import check_positive_int
 from .exceptions import InputError
-from .lagrangian import gauss_newton_hessian, likelihood_graph, stability_symbols, structured_hessian
+from .lagrangian import (
+    ObjectiveGraph,
+    likelihood_graph,
+    mse_graph,
+    stability_symbols,
+    structured_hessian,
+)
 from .objectives import check_density_weight, component_terms, constraint_bounds, sample_function
 from .parametrize import OBJECTIVES, Layout, ParameterVector, Scaling
 from .stability import METRICS, resolve_encoding
@@ -69,9 +75,10 @@ converges (500 iterations on two-component fits of linear data).
 SOLVERS = ("ipopt", "ipopt-lbfgs", "sqp")
 PROGRESS_INTERVAL_S = 1.0  # a long solve logs one line this often (iteration, objective, violation)
 HESSIANS = ("exact", "gauss-newton")
-"""Solver option ``hessian``: ``"exact"`` (default) or, for MSE, ``"gauss-newton"``: about 4x
-cheaper per iteration on LASA, but it ends at "acceptable" accuracy on small synthetic
-problems and reached worse local minima on LASA CShape and Sine (docs/benchmarks.md)."""
+"""Solver option ``hessian``: ``"exact"`` (default) or, for MSE, ``"gauss-newton"``: PSD in
+the residual part and no cheaper per iteration (both come from the same natural-parameter
+products), it ends at "acceptable" accuracy on small synthetic problems and reached worse
+local minima on LASA CShape and Sine (docs/theory.md section 5)."""
 
 IPOPT_DEFAULTS = {
     "tol": 1e-6,
@@ -210,6 +217,7 @@ class SEDSProblem:
     hess_lag: ca.Function | None = None  # triu, for Ipopt
     hess_full: ca.Function | None = None  # symmetric, for sqpmethod
     gauss_newton_builder: object = None  # builds the (triu, full) Gauss-Newton Hessian, MSE only
+    grad_f: ca.Function | None = None  # (x, p) -> (f, grad f) from the structure, for Ipopt
     _solvers: dict = field(default_factory=dict, repr=False)
     _gauss_newton: tuple | None = field(default=None, repr=False)
 
@@ -374,28 +382,26 @@ def build_problem(n_components: int, n_dims: int, n_samples: int, objective: str
     X, Xd, xs, _, margin_mx = pv.split(p)
     vec_metric = pv.metric_part(p)[0]
     stab_mx = (margin_mx, vec_metric)
-    if objective == "likelihood":
-        f, g_mx, hess_lag = likelihood_graph(layout, T, theta, p, X, Xd, xs, cov_floor, delta,
-                                             stab_mx)
-        gauss_newton = None
+    if objective in ("likelihood", "mse"):
+        args = (layout, T, theta, p, X, Xd, xs, cov_floor, delta, stab_mx)
+        graph = (likelihood_graph(*args) if objective == "likelihood"
+                 else mse_graph(*args, density_weight))
     else:
         theta_sx, stab_sx = ca.SX.sym("theta", layout.size), stability_symbols(layout)
         terms, g = component_terms(theta_sx, layout, cov_floor, stab_sx[0], delta, stab_sx[1])
         comp = ca.Function("components", [theta_sx, *stab_sx], [terms, g],
                            ["theta", "margin", "metric"], ["terms", "g"])
-        mapped = sample_function(layout, objective, density_weight).map("samples", "serial", T,
-                                                                          [2, 3], [0])
+        mapped = sample_function(layout, objective).map("samples", "serial", T, [2, 3], [0])
         terms_mx, g_mx = comp(theta, *stab_mx)
-        f = mapped(X, Xd, xs, terms_mx) / T
-        args = (layout, T, theta, p, X, Xd, xs, theta_sx, stab_sx, stab_mx, terms, g)
-        hess_lag = structured_hessian(*args, density_weight=density_weight)
-        gauss_newton = ((lambda: gauss_newton_hessian(*args, density_weight=density_weight))
-                        if objective == "mse" else None)
+        graph = ObjectiveGraph(mapped(X, Xd, xs, terms_mx) / T, g_mx, None,
+                               structured_hessian(layout, T, theta, p, X, Xd, xs, theta_sx,
+                                                  stab_sx, stab_mx, terms, g))
     lbg, ubg, minor_rows = constraint_bounds(layout, delta)
+    f, g_mx = graph.f, graph.g
     eval_fg = ca.Function("eval_fg", [theta, p], [f, g_mx], ["theta", "p"], ["f", "g"])
     return SEDSProblem(layout, T, float(margin), float(delta), float(cov_floor), density_weight,
                        {"x": theta, "p": p, "f": f, "g": g_mx}, lbg, ubg, eval_fg, minor_rows,
-                       *hess_lag, gauss_newton)
+                       *graph.hessians, graph.gauss_newton, graph.grad_f)
 
 
 def _merge(defaults: dict, options: dict) -> dict:
@@ -416,6 +422,7 @@ def _build_solver(problem: SEDSProblem, kind: str, options: dict) -> BuiltSolver
     ng = problem.lbg.shape[0]
     recorder = IterationRecorder(problem.layout.size, ng, problem.nlp["p"].shape[0], problem.lbg,
                                  problem.ubg, problem.minor_rows)
+    # False: CasADi's own AD for the gradient and Hessian (a reference for tests and checks)
     structured = bool(options.pop("structured_hessian", True))
     hessian = options.pop("hessian", "exact")
     if hessian not in HESSIANS or (hessian == "gauss-newton" and problem.gauss_newton is None):
@@ -426,6 +433,8 @@ def _build_solver(problem: SEDSProblem, kind: str, options: dict) -> BuiltSolver
                                                                     problem.hess_full)
     if structured and pair[0] is not None and kind != "ipopt-lbfgs":
         common["hess_lag"] = pair[0] if kind == "ipopt" else pair[1]
+    if structured and problem.grad_f is not None and kind.startswith("ipopt"):
+        common["grad_f"] = problem.grad_f
     log_file = None
     if kind.startswith("ipopt"):
         ip = _merge(IPOPT_DEFAULTS, options)

@@ -146,7 +146,8 @@ def test_identity_metric_reproduces_the_solve_before_the_stability_module():
     em = fit_em(demos.X, demos.Xd, 6, attractor=demos.target, random_state=0)
     result = solve(demos.X, demos.Xd, demos.target, stabilize(em, demos.target, margin=1e-3),
                    encoding="minors")
-    assert result.status == "optimal" and result.iterations == 81
+    # 81 iterations until the structured gradient (grad_f) changed the rounding; same optimum
+    assert result.status == "optimal" and result.iterations == 77
     assert abs(result.objective_value - 12.947249657902104) <= 1e-8  # recorded at commit f2be568
 
 

@@ -87,6 +87,15 @@ def test_structured_hessian_equals_casadi_ad(K, d, objective, encoding, metric):
     assert np.abs(H - H_auto).max() <= TOL_EXACT * max(1.0, np.abs(H_auto).max())
     H_full = np.asarray(pb.hess_full(theta, p, 0.7, lam_g))
     assert np.allclose(H_full, H, rtol=0, atol=TOL_EXACT * max(1.0, np.abs(H).max()))
+    if pb.grad_f is not None:  # the structured gradient handed to Ipopt
+        f_ref = float(pb.eval_fg(theta, p)[0])
+        g_auto = np.asarray(ca.Function("g", [x, pp], [ca.gradient(pb.nlp["f"], x)])(theta, p))
+        f_s, g_s = (np.asarray(v) for v in pb.grad_f(theta, p))
+        f_s = f_s.item()
+        assert abs(f_s - f_ref) <= TOL_EXACT * max(1.0, abs(f_ref))
+        assert np.abs(g_s - g_auto).max() <= TOL_EXACT * max(1.0, np.abs(g_auto).max())
+    else:
+        assert objective == "direction"
 
 
 def test_numpy_objective_rejects_unknown_objective():

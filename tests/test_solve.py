@@ -250,11 +250,15 @@ def test_ctrl_c_or_sigterm_during_a_solve_stops_it_at_once(signame):
     assert signal.getsignal(signal.SIGTERM) is before  # handlers restored
 
 
-def test_long_solve_logs_a_progress_line_about_every_second():
+def test_long_solve_logs_a_progress_line_about_every_interval(monkeypatch):
+    """One line per PROGRESS_INTERVAL_S (shortened here so that the test does not depend on
+    how fast a solve is), not one an iteration."""
     import time
 
-    from seds_casadi import load_lasa, protocol_p1
+    from seds_casadi import load_lasa, problem, protocol_p1
 
+    interval = 0.05
+    monkeypatch.setattr(problem, "PROGRESS_INTERVAL_S", interval)
     demos = protocol_p1(load_lasa("Sine"))
     em = fit_em(demos.X, demos.Xd, 6, attractor=demos.target, random_state=0)
     guess = stabilize(em, demos.target, margin=DEFAULT_MARGIN)
@@ -262,11 +266,12 @@ def test_long_solve_logs_a_progress_line_about_every_second():
     t0 = time.perf_counter()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", SolverWarning)
-        solve(demos.X, demos.Xd, demos.target, guess, objective="mse", log=lines.append,
-              solver_options={"max_iter": 60})
+        res = solve(demos.X, demos.Xd, demos.target, guess, objective="mse", log=lines.append,
+                    solver_options={"max_iter": 60})
     elapsed = time.perf_counter() - t0
     assert lines and all("iteration" in ln and "objective" in ln and "violation" in ln for ln in lines)
-    assert len(lines) <= elapsed + 1  # about one a second, not one an iteration
+    assert len(lines) <= elapsed / interval + 1
+    assert len(lines) < res.iterations  # fewer lines than iterations
 
 
 @pytest.mark.parametrize("objective", ["likelihood", "mse"])
@@ -282,6 +287,8 @@ def test_ipopt_calls_the_supplied_structured_hessian(objective):
                 problem=pb)
     built = pb.solver("ipopt")
     assert built.options["hess_lag"] is pb.hess_lag
+    assert built.options["grad_f"] is pb.grad_f and pb.grad_f is not None
+    assert res.timings["n_call_nlp_grad_f"] > 0
     assert res.timings["n_call_nlp_hess_l"] > 0
     assert res.timings["n_call_nlp_hess_l"] >= res.iterations - 1
 
