@@ -20,10 +20,11 @@ DOC = ROOT / "docs" / "benchmarks.md"
 def published_setup(objective: str = "likelihood") -> dict:
     """The fit settings the published paper-reproduction tables were measured with.
 
-    The paper's Algorithm 1 start, its minors encoding and, for SEDS-MSE, eq. 21 alone (no
-    density term): the defaults of that time.  bench_convergence.py measures today's defaults.
+    The paper's Algorithm 1 start, its minors encoding, Ipopt's iteration limit of 500 and, for
+    SEDS-MSE, eq. 21 alone (no density term): the defaults of that time.  bench_convergence.py
+    measures today's defaults.
     """
-    setup = {"initial_guess": "algorithm1", "encoding": "minors"}
+    setup = {"initial_guess": "algorithm1", "encoding": "minors", "solver_options": {"max_iter": 500}}
     if objective == "mse":
         setup["density_weight"] = 0.0
     return setup

@@ -7,7 +7,8 @@ the number of samples) counts as handled.  Every case that does not end "optimal
 with its status and the solver's own reason.  ``--encodings`` runs one column per encoding
 ("auto" is the default: the encoding :func:`seds_casadi.stability.resolve_encoding` picks);
 ``--previous`` adds a column with the settings the package had when the solver issue was
-filed (``_common.published_setup``: Algorithm 1 start, minors encoding, eq. 21 alone for MSE),
+filed (``_common.published_setup``: Algorithm 1 start, minors encoding, at most 500 Ipopt
+iterations, eq. 21 alone for MSE),
 run by the same code in the same run.
 
 Usage: python benchmarks/bench_convergence.py [--objectives likelihood mse] [--shapes Angle ...]

@@ -86,7 +86,8 @@ IPOPT_DEFAULTS = {
     "acceptable_iter": 0,  # no early "acceptable" exit: degenerate fits (redundant components)
     # otherwise stop at 1e-4 with a worse objective than the 1e-6 solution
     "constr_viol_tol": 1e-10,
-    "max_iter": 500,
+    "max_iter": 3000,  # Ipopt's own default; degenerate LASA optima (priors ~1e-4, components on
+    # the stability boundary) need 529-744 iterations (docs/theory.md section 5)
     "mu_strategy": "monotone",  # adaptive stalled on LASA CShape (500 iterations)
     "print_level": 0,
     "file_print_level": 5,

@@ -101,7 +101,7 @@ def test_documented_example_parses(tmp_path):
     doc = (Path(__file__).parent.parent / "docs" / "problem_format.md").read_text()
     example = re.search(r"```toml\n(.*?)```", doc, re.S).group(1)
     spec = parse_problem(write(tmp_path, example))
-    assert spec["objective"]["kind"] == "likelihood" and spec["solver.ipopt"] == {"max_iter": 500}
+    assert spec["objective"]["kind"] == "likelihood" and spec["solver.ipopt"] == {"max_iter": 1000}
     # the commented-out savgol lines are valid too
     spec = parse_problem(write(tmp_path, example.replace("# velocity", "velocity")
                                .replace("# window", "window").replace("# order", "order")))
