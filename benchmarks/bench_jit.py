@@ -1,7 +1,8 @@
 """Compiled Hessian kernels and worker processes: what they buy, measured in one run.
 
-1. The MSE Hessian of the Lagrangian at K = 6 on LASA Angle (T = 696): seconds per evaluation
-   with the per-sample kernel interpreted and compiled, and the one-time compile.
+1. The MSE Hessian of the Lagrangian at K = 6 on LASA Angle (T = 696): milliseconds per
+   evaluation in today's natural-parameter form and in the per-sample form it replaced, each
+   interpreted and compiled, with the one-time compile and the two forms' difference.
 2. One SEDS-MSE solve (K = 6, Angle) and one SEDS-Likelihood solve, JIT off and on.
 3. The SEDS-Likelihood K sweep (1..10) on a few shapes, serial and with ``n_jobs = 2``.
 
@@ -28,23 +29,51 @@ from seds_casadi.selection import fit_seds
 from seds_casadi.solve import DEFAULT_MARGIN, solve
 
 
-def hessian_times(demos) -> dict:
-    out = {}
+def terms_hessian(pb, T: int):
+    """The MSE Hessian in the form it had before the natural parameters: one mapped per-sample
+    SX Hessian in the packed component terms (lagrangian.structured_hessian)."""
+    import casadi as ca
+
+    from seds_casadi.lagrangian import stability_symbols, structured_hessian
+    from seds_casadi.objectives import component_terms
+    from seds_casadi.parametrize import ParameterVector
+
+    layout, p = pb.layout, pb.nlp["p"]
+    pv = ParameterVector(layout.n_dims, T)
+    X, Xd, xs, _, margin = pv.split(p)
+    theta_sx, stab_sx = ca.SX.sym("theta", layout.size), stability_symbols(layout)
+    terms, g = component_terms(theta_sx, layout, pb.cov_floor, stab_sx[0], pb.delta, stab_sx[1])
+    return structured_hessian(layout, T, pb.nlp["x"], p, X, Xd, xs, theta_sx, stab_sx,
+                              (margin, pv.metric_part(p)[0]), terms, g, pb.density_weight)[0]
+
+
+def hessian_times(demos) -> list:
+    """Rows (form, kernel, build s, one Hessian ms, max relative difference to the other form)."""
+    rows = []
     rng = np.random.default_rng(0)
     with tempfile.TemporaryDirectory() as cache:
         os.environ["SEDS_CASADI_CACHE_DIR"] = cache  # a cold cache: the compile is measured
-        for label, flag in (("interpreted", "0"), ("compiled", "1")):
+        for label, flag in (("interpreted (SEDS_CASADI_JIT=0)", "0"),
+                            ("compiled, cold cache (includes the C compile)", "1")):
             os.environ["SEDS_CASADI_JIT"] = flag
             t0 = time.perf_counter()
             pb = build_problem(6, 2, demos.n_samples, objective="mse")
-            out[f"build_{label}_s"] = time.perf_counter() - t0
+            build_natural = time.perf_counter() - t0
+            t0 = time.perf_counter()
+            old = terms_hessian(pb, demos.n_samples)
+            build_terms = time.perf_counter() - t0
             p = pb.parameters(demos.X, demos.Xd, Scaling.from_data(demos.X, demos.Xd, demos.target))
             theta = 0.1 * rng.standard_normal(pb.layout.size)
             lam = rng.standard_normal(pb.lbg.size)
-            out[f"hessian_{label}_s"] = median_time(lambda pb=pb, p=p, t=theta, lam=lam:
-                                                    pb.hess_lag(t, p, 1.0, lam), 7)
+            H_new = np.asarray(pb.hess_lag(theta, p, 1.0, lam))
+            H_old = np.asarray(old(theta, p, 1.0, lam))
+            gap = float(np.abs(H_new - H_old).max() / np.abs(H_old).max())
+            for form, fn, build in (("per-sample, in the packed terms (before)", old, build_terms),
+                                    ("natural parameters (today)", pb.hess_lag, build_natural)):
+                ms = 1e3 * median_time(lambda fn=fn, p=p, t=theta, lam=lam: fn(t, p, 1.0, lam), 7)
+                rows.append([form, label, f"{build:.2f}", f"{ms:.1f}", f"{gap:.1e}"])
     os.environ.pop("SEDS_CASADI_CACHE_DIR")
-    return out
+    return rows
 
 
 def solve_times(demos) -> list:
@@ -93,6 +122,10 @@ def sweep_times(shapes) -> list:
     return rows
 
 
+def _ratio(rows: list, i: int, j: int) -> str:
+    return f"{float(rows[i][3]) / float(rows[j][3]):.2f}"
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--shapes", nargs="+", default=["Angle", "CShape", "Sine"],
@@ -111,14 +144,13 @@ def main():
     w = sweep_times(args.shapes)
     text = "\n".join([
         "## Compiled kernels and worker processes (`benchmarks/bench_jit.py`)", "", header(), "",
-        "MSE Hessian of the Lagrangian, K = 6, LASA Angle (T = 696), median of 7 evaluations:", "",
-        table(["kernel", "build [s]", "one Hessian [ms]"],
-              [["interpreted (SEDS_CASADI_JIT=0)", f"{h['build_interpreted_s']:.2f}",
-                f"{1e3 * h['hessian_interpreted_s']:.1f}"],
-               ["compiled, cold cache (includes the C compile)", f"{h['build_compiled_s']:.2f}",
-                f"{1e3 * h['hessian_compiled_s']:.1f}"]]), "",
-        f"- compiled / interpreted Hessian time: {h['hessian_compiled_s'] / h['hessian_interpreted_s']:.2f}. "
-        "A warm cache loads the kernel in milliseconds.", "",
+        "MSE Hessian of the Lagrangian, K = 6, LASA Angle (T = 696), median of 7 evaluations, "
+        "the form it had before its natural parameters and today's, each interpreted and "
+        "compiled, in one run:", "",
+        table(["form", "kernel", "build [s]", "one Hessian [ms]", "max rel. difference"], h), "",
+        f"- today's / the earlier form's Hessian time: {_ratio(h, 1, 0)} interpreted, "
+        f"{_ratio(h, 3, 2)} compiled; compiled / interpreted (today's): {_ratio(h, 3, 1)}. "
+        "A warm cache loads a kernel in milliseconds.", "",
         "One solve, K = 6, Angle, Algorithm 1 start (the solver built beforehand):", "",
         table(["objective", "JIT", "status", "iterations", "solve [s]", "objective value"], s), "",
         "SEDS-Likelihood K sweep 1..10 (one start per K), serial and in 2 worker processes:", "",

@@ -181,15 +181,17 @@ def mse_graph(layout: Layout, T: int, theta, p, X, Xd, xs, floor: float, delta: 
 
 
 def structured_hessian(layout: Layout, T: int, theta, p, X, Xd, xs, theta_sx, stab_sx, stab_mx,
-                       terms, g):
+                       terms, g, density_weight: float = 0.0):
     """Exact Hessian of the Lagrangian through the packed terms ``terms(theta)``.
 
     ``H = Jc^T (sum_t d2l_t/dterms2) Jc / T + d2/dtheta2 [a . terms(theta) + lam_g . g(theta)]``
     with ``Jc = d terms/dtheta`` and ``a = lam_f sum_t dl_t/dterms / T``.  CasADi's automatic Hessian of the
     mapped objective costs ~0.5 s per evaluation at T = 700 (MSE on LASA: 140 s a solve);
-    this one needs one mapped per-sample SX Hessian of size ``n_terms``.
+    this one needs one mapped per-sample SX Hessian of size ``n_terms``.  The direction
+    objective's; for MSE (``density_weight`` its density term) it is the form the natural
+    parameters replaced, kept as a reference (benchmarks/bench_jit.py).
     """
-    derivs = compiled(sample_derivatives_function(layout, layout.objective)).map(
+    derivs = compiled(sample_derivatives_function(layout, layout.objective, density_weight)).map(
         "sample_derivatives", "serial", T, [2, 3], [0, 1])
     jac_fun = ca.Function("components_jac", [theta_sx, *stab_sx], [ca.jacobian(terms, theta_sx)])
     h2_fun = _terms_curvature(theta_sx, stab_sx, terms, g)
