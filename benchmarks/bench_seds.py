@@ -151,9 +151,12 @@ def main():
         rows = run(args.shapes or lasa_names(), args.objectives, args.starts, not args.no_sweep)
     text = render(rows, args.objectives, args.starts)
     print(text)
-    if not args.no_write and not args.shapes:
+    if args.shapes:  # a subset is a check, not the published table
+        return
+    if not args.render_only:  # the raw rows are kept whether or not the docs are written
         RESULTS.mkdir(exist_ok=True)
         (RESULTS / f"bench_seds_{tag}.json").write_text(json.dumps(rows, indent=1, default=float))
+    if not args.no_write:
         write_section(f"bench_seds_{tag}", text)
 
 
