@@ -5,9 +5,13 @@ The symbolic side has two stages:
 1. :func:`component_terms` maps ``theta`` to a packed vector ``terms`` of per-component
    quantities (log weights with normalising constants, ``mu_x``, inverse Cholesky factors,
    ``A_k``), computed once per evaluation, and to the stability constraints ``g``.
-2. :func:`sample_function` is one sample's loss given ``terms``; the problem maps it over the
-   data with ``Function.map`` (``terms`` broadcast, outputs summed), so the expression graph
-   does not grow with the number of samples.
+2. :func:`sample_function` is one sample's loss given ``terms``; mapped over the data with
+   ``Function.map`` (``terms`` broadcast, outputs summed), the expression graph does not grow
+   with the number of samples.
+
+The NLP uses this form for the direction objective.  The likelihood and MSE are evaluated in
+natural parameters built from ``terms`` (:mod:`seds_casadi.natural`), whose Hessians are
+matrix products; the per-sample forms here define the same functions.
 
 Objectives (``T`` samples, scaled units):
 
