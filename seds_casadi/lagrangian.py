@@ -125,7 +125,7 @@ def _terms_curvature(theta_sx, stab_sx, terms, g) -> ca.Function:
 
 def mse_graph(layout: Layout, T: int, theta, p, X, Xd, xs, floor: float, delta: float,
               stab_mx: tuple, density_weight: float) -> ObjectiveGraph:
-    """Objective, constraints and the exact Hessian of the MSE Lagrangian through the natural
+    """Objective, constraints, gradient and exact Hessian of the MSE Lagrangian through the natural
     parameters ``N = [vec S; vec A]`` (:func:`seds_casadi.natural.mse_natural_parameters`).
 
     The objective is the mapped :func:`~seds_casadi.natural.mse_sample_loss` of the logits
@@ -162,8 +162,12 @@ def mse_graph(layout: Layout, T: int, theta, p, X, Xd, xs, floor: float, delta: 
     vjp = ca.Function("mse_natural_vjp", [*inputs, a_sx], [ca.gradient(ca.dot(a_sx, N_sx), th)])
     gradient = compiled(mse_sample_gradient(layout, density_weight)).map(
         "mse_gradient", "serial", T, [2, 4], [0, 2])
+
+    def in_n(g_s, g_a):  # a gradient in N from the per-sample weights of phi and vec A
+        return ca.vertcat(ca.vec(phi @ g_s.T), g_a) / T
+
     loss_sum, g_s, g_a = gradient(X, Xd, xs, logits, N[n_s:])
-    grad = vjp(theta, xs, *stab_mx, ca.vertcat(ca.vec(phi @ g_s.T), g_a) / T)
+    grad = vjp(theta, xs, *stab_mx, in_n(g_s, g_a))
 
     def hessians(gauss_newton: bool) -> tuple:
         weights = compiled(mse_sample_weights(layout, density_weight, gauss_newton)).map(
@@ -171,7 +175,7 @@ def mse_graph(layout: Layout, T: int, theta, p, X, Xd, xs, floor: float, delta: 
         c, w_sa, hh, g_s, g_a = weights(X, Xd, xs, logits, N[n_s:])
         G = ca.vertcat(ca.vec(phi4 @ c.T), ca.vec(phi @ w_sa.T), ca.vec(phi @ hh.T))
         h_nn = ca.reshape(ca.mtimes(scatter, G), n, n) / T
-        grad_n = ca.vertcat(ca.vec(phi @ g_s.T), g_a) / T
+        grad_n = in_n(g_s, g_a)
         lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", g_sx.shape[0])
         hess = lam_f * (jac.T @ h_nn @ jac) + curvature(theta, xs, *stab_mx, lam_f * grad_n, lam_g)
         return _lagrangian_functions(theta, p, lam_f, lam_g, hess)
@@ -187,9 +191,9 @@ def structured_hessian(layout: Layout, T: int, theta, p, X, Xd, xs, theta_sx, st
     ``H = Jc^T (sum_t d2l_t/dterms2) Jc / T + d2/dtheta2 [a . terms(theta) + lam_g . g(theta)]``
     with ``Jc = d terms/dtheta`` and ``a = lam_f sum_t dl_t/dterms / T``.  CasADi's automatic Hessian of the
     mapped objective costs ~0.5 s per evaluation at T = 700 (MSE on LASA: 140 s a solve);
-    this one needs one mapped per-sample SX Hessian of size ``n_terms``.  The direction
-    objective's; for MSE (``density_weight`` its density term) it is the form the natural
-    parameters replaced, kept as a reference (benchmarks/bench_jit.py).
+    this one needs one mapped per-sample SX Hessian of size ``n_terms``.  The NLP uses it for
+    the direction objective; for MSE (``density_weight`` its density term) it is the form the
+    natural parameters replaced, kept as a reference (benchmarks/bench_jit.py).
     """
     derivs = compiled(sample_derivatives_function(layout, layout.objective, density_weight)).map(
         "sample_derivatives", "serial", T, [2, 3], [0, 1])

@@ -19,6 +19,13 @@ def _data(rng, T, d):
     return X, Xd, attractor
 
 
+def _auto_lagrangian_hessian(pb) -> ca.Function:
+    """CasADi's own Hessian of ``0.7 f + lam . g``: ``(theta, p, lam) -> H``, the reference."""
+    x, pp, lam = pb.nlp["x"], pb.nlp["p"], ca.MX.sym("lam", pb.lbg.size)
+    return ca.Function("auto", [x, pp, lam], [ca.hessian(0.7 * pb.nlp["f"] + ca.dot(lam, pb.nlp["g"]),
+                                                         x)[0]])
+
+
 @pytest.mark.parametrize("objective", ["likelihood", "mse", "direction"])
 @pytest.mark.parametrize("K,d", [(1, 1), (3, 2), (2, 3)])
 def test_casadi_objective_equals_numpy(objective, K, d):
@@ -75,9 +82,8 @@ def test_structured_hessian_equals_casadi_ad(K, d, objective, encoding, metric):
     Q, _ = np.linalg.qr(rng.standard_normal((d, d)))
     P = (Q * np.linspace(1.0, 5.0, d)) @ Q.T  # a fixed metric in p (unused unless "fixed")
     p = pb.parameters(X, Xd, Scaling.from_data(X, Xd, attractor), P * d / np.trace(P))
-    x, pp, lam = pb.nlp["x"], pb.nlp["p"], ca.MX.sym("lam", pb.lbg.size)
-    lag = 0.7 * pb.nlp["f"] + ca.dot(lam, pb.nlp["g"])
-    auto = ca.Function("auto", [x, pp, lam], [ca.hessian(lag, x)[0]])
+    x, pp = pb.nlp["x"], pb.nlp["p"]
+    auto = _auto_lagrangian_hessian(pb)
     theta = random_theta(pb.layout, rng)
     lam_g = rng.standard_normal(pb.lbg.size)
     H_auto = np.asarray(auto(theta, p, lam_g))
@@ -121,9 +127,7 @@ def test_gauss_newton_hessian_is_the_exact_one_at_zero_residual(encoding):
     pb = build_problem(2, 2, T, objective="mse", margin=1e-3, encoding=encoding)
     setup = _Setup.create(pb, X, Xd, model.attractor, model, 1e-3)
     assert not setup.adjusted  # theta0 is the model itself: zero residual
-    x, pp, lam = pb.nlp["x"], pb.nlp["p"], ca.MX.sym("lam", pb.lbg.size)
-    auto = ca.Function("auto", [x, pp, lam], [ca.hessian(0.7 * pb.nlp["f"] + ca.dot(lam, pb.nlp["g"]),
-                                                         x)[0]])
+    auto = _auto_lagrangian_hessian(pb)
     lam_g = rng.standard_normal(pb.lbg.size)
     H_auto = np.asarray(auto(setup.theta0, setup.p, lam_g))
     H_gn = np.asarray(pb.gauss_newton[1](setup.theta0, setup.p, 0.7, lam_g))
@@ -173,9 +177,7 @@ def test_gauss_newton_hessian_without_the_density_term_is_exact_at_zero_residual
                        density_weight=0.0)
     setup = _Setup.create(pb, X, model.velocity(X), model.attractor, model, 1e-3)
     assert float(setup.eval_fg(setup.theta0)[0]) <= 1e-20  # eq. 21 alone: zero at the model
-    x, pp, lam = pb.nlp["x"], pb.nlp["p"], ca.MX.sym("lam", pb.lbg.size)
-    auto = ca.Function("auto", [x, pp, lam], [ca.hessian(0.7 * pb.nlp["f"] + ca.dot(lam, pb.nlp["g"]),
-                                                         x)[0]])
+    auto = _auto_lagrangian_hessian(pb)
     lam_g = rng.standard_normal(pb.lbg.size)
     H_auto = np.asarray(auto(setup.theta0, setup.p, lam_g))
     H_gn = np.asarray(pb.gauss_newton[1](setup.theta0, setup.p, 0.7, lam_g))
