@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-import datetime
+import json
 import re
 import statistics
 import sys
@@ -11,8 +11,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from seds_casadi._io import write_text_atomic  # noqa: E402
-from seds_casadi._versions import library_versions, machine_description  # noqa: E402
+from seds_casadi.core.fileio import write_text_atomic  # noqa: E402
 
 DOC = ROOT / "docs" / "benchmarks.md"
 
@@ -30,12 +29,33 @@ def published_setup(objective: str = "likelihood") -> dict:
     return setup
 
 
-def header() -> str:
-    """Machine, versions and date: every table states them."""
-    v = library_versions()
-    versions = ", ".join(f"{k} {val}" for k, val in v.items())
-    return (f"Machine: {machine_description()}. Versions: {versions}. "
-            f"Run on {datetime.date.today().isoformat()}.")
+def header(runs: list[dict]) -> str:
+    """Where, when and with what the rows were measured, read from their run records.
+
+    ``runs`` are ``_results`` run records, oldest first; runs on one machine with one set of
+    versions share a sentence.
+    """
+    if not runs:
+        return "Provenance: not recorded."
+    groups: dict = {}
+    for run in runs:
+        groups.setdefault((run["machine"], json.dumps(run["versions"], sort_keys=True)), []).append(run)
+    return " ".join(_provenance(group) for group in groups.values())
+
+
+def _provenance(runs: list[dict]) -> str:
+    versions = ", ".join(f"{k} {v}" for k, v in runs[0]["versions"].items())
+    dates = sorted({run["date"][:10] for run in runs})
+    when = dates[0] if len(dates) == 1 else f"{dates[0]} to {dates[-1]}"
+    commits = list(dict.fromkeys(
+        run["commit"] + (" with uncommitted changes" if run.get("dirty") else "") for run in runs))
+    count = "" if len(runs) == 1 else f" in {len(runs)} runs"
+    text = (f"Measured{count} on {when} at commit{'s' if len(commits) > 1 else ''} "
+            f"{', '.join(commits)}. Machine: {runs[0]['machine']}. Versions: {versions}.")
+    if any(run.get("backfilled") for run in runs):
+        text += (" (Provenance recovered from the repository history and the tables' earlier "
+                 "headers.)")
+    return text
 
 
 def table(columns: list[str], rows: list[list]) -> str:
@@ -79,3 +99,8 @@ def median_time(fn, repeats: int) -> float:
         fn()
         times.append(time.perf_counter() - t)
     return statistics.median(times)
+
+
+def run_notes(runs: list[dict]) -> list[str]:
+    """The runs' own notes (how a run was made, e.g. the load), as list items."""
+    return [f"- Note: {run['note']}" for run in runs if run.get("note")]

@@ -2,7 +2,7 @@
 
 Per shape: SEDS-Likelihood (and, with ``--objectives likelihood mse``, SEDS-MSE), unconstrained
 GMR (EM only) at the same K, and GPR (scikit-learn, one GaussianProcessRegressor per output
-dimension, :class:`seds_casadi.baselines.GPRBaseline`). Each gets eq. 23 on the training
+dimension, :class:`seds_casadi.fit.baselines.GPRBaseline`). Each gets eq. 23 on the training
 points, its number of stored parameters, its training time, its retrieval time (one query
 point) and the verification module's verdict with the same default settings: the Theorem 1
 certificate for the GMMs, and for all of them the sampled evidence (f(xi*) = 0?, Vdot > 0
@@ -28,17 +28,18 @@ import warnings
 
 import numpy as np
 
-from _common import header, median_time, published_setup, summary, table, write_section
+from _common import header, median_time, published_setup, run_notes, summary, table, write_section
 from _results import RESULTS, load, store
-from seds_casadi.baselines import DEFAULT_MAX_POINTS, GPRBaseline
-from seds_casadi.data import lasa_names, load_lasa, protocol_p1
-from seds_casadi.exceptions import SolverWarning
-from seds_casadi.init import fit_em
-from seds_casadi.metrics import eq23
-from seds_casadi.model import parameter_count
-from seds_casadi.selection import fit_seds
-from seds_casadi.solve import DEFAULT_MARGIN
-from seds_casadi.verify import verify
+from seds_casadi.core.exceptions import SolverWarning
+from seds_casadi.data.lasa import lasa_names, load_lasa, protocol_p1
+from seds_casadi.fit.baselines import DEFAULT_MAX_POINTS, GPRBaseline
+from seds_casadi.fit.config import FitConfig
+from seds_casadi.fit.initial import fit_em
+from seds_casadi.fit.selection import fit_seds
+from seds_casadi.model.gmm import parameter_count
+from seds_casadi.nlp.problem import DEFAULT_MARGIN
+from seds_casadi.verification.measures import eq23
+from seds_casadi.verification.verify import verify
 
 RETRIEVAL_REPEATS = 200
 
@@ -66,8 +67,8 @@ def seds(demos, objective: str, k) -> tuple[dict, int]:
     t0 = time.perf_counter()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", SolverWarning)
-        out = fit_seds(demos.X, demos.Xd, demos.target, objective=objective,
-                       **published_setup(objective), **kwargs)
+        config = FitConfig(objective=objective, **published_setup(objective), **kwargs)
+        out = fit_seds(demos.X, demos.Xd, demos.target, config)
     train = time.perf_counter() - t0
     model = out.result.model
     res = evidence(model, demos, train, parameter_count(model.n_components, 2, objective))
@@ -88,7 +89,7 @@ def gpr(demos, max_points: int) -> dict:
     return {**evidence(model, demos, train, model.parameter_count), "n_train": model.n_train_}
 
 
-def run(shapes, objectives, k, max_points, path) -> None:
+def run(shapes, objectives, k, max_points, path, note) -> None:
     for i, name in enumerate(shapes):
         demos = protocol_p1(load_lasa(name))
         res = {}
@@ -96,7 +97,7 @@ def run(shapes, objectives, k, max_points, path) -> None:
             res[f"seds_{obj}"], K = seds(demos, obj, k)
             res[f"gmr_{obj}"] = gmr(demos, K)
         res["gpr"] = gpr(demos, max_points)
-        store(path, name, {**res, "n": demos.n_samples})
+        store(path, {"name": name}, {**res, "n": demos.n_samples}, note)
         msg = ", ".join(f"{key} e={v['e']:.3f} {'certified' if v['certified'] else 'not certified'}"
                         for key, v in res.items())
         print(f"[{i + 1}/{len(shapes)}] {name}: {msg}", flush=True)
@@ -153,11 +154,12 @@ def aggregate(rows, keys) -> str:
 
 def render(path, objectives, k, max_points) -> str:
     keys = [f"seds_{o}" for o in objectives] + [f"gmr_{o}" for o in objectives] + ["gpr"]
-    rows = load(path, lasa_names())
+    stored = load(path)
+    rows = stored.ordered("name", lasa_names())
     n_sub = sum(r["gpr"]["n_train"] < r["n"] for r in rows if "gpr" in r)
     kdesc = "K = 6" if k == "6" else "K by BIC over 1..10 (SEDS BIC; MSE: EM BIC), GMR at the same K"
     out = [f"## SEDS against GMR and GPR on LASA, protocol P1 (`benchmarks/bench_baselines.py`, {kdesc})",
-           "", header(), "",
+           "", header(stored.runs_of(rows)), "",
            f"{len(rows)} shapes. e = eq. 23 on the training points; n_p = numbers stored to predict "
            "(GMMs: free parameters, docs/design.md section 3; GPR: kernel hyperparameters plus the "
            "training inputs and one weight per point and output, as in the paper's Table II note); "
@@ -174,7 +176,8 @@ def render(path, objectives, k, max_points) -> str:
            "baselines) have no maintained Python package and are not run.", "",
            "### Over the shapes", "", aggregate(rows, keys), "",
            "<details><summary>Per shape</summary>", "", per_shape(rows, keys), "", "</details>"]
-    return "\n".join(out)
+    notes = run_notes(stored.runs_of(rows))
+    return "\n".join(out + ([""] + notes if notes else []))
 
 
 def main():
@@ -185,14 +188,15 @@ def main():
     ap.add_argument("--gpr-max-points", type=int, default=DEFAULT_MAX_POINTS)
     ap.add_argument("--render-only", action="store_true")
     ap.add_argument("--no-write", action="store_true")
-    ap.add_argument("--note", default="", help="a sentence added to the section (e.g. the load)")
+    ap.add_argument("--note", default="", help="a sentence on how the run was made, kept with it")
     args = ap.parse_args()
     tag = "_".join(args.objectives) + ("" if args.k == "6" else "_bic")
     path = RESULTS / f"bench_baselines_{tag}.json"
+    if args.render_only and args.note:
+        ap.error("--note describes a measurement: give it with the run, not with --render-only")
     if not args.render_only:
-        run(args.shapes or lasa_names(), args.objectives, args.k, args.gpr_max_points, path)
+        run(args.shapes or lasa_names(), args.objectives, args.k, args.gpr_max_points, path, args.note)
     text = render(path, args.objectives, args.k, args.gpr_max_points)
-    text += f"\n\n- Note: {args.note}" if args.note else ""
     print(text)
     if not args.no_write:
         write_section(f"bench_baselines_{tag}", text)

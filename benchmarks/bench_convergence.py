@@ -5,11 +5,10 @@ Cases: the 30 LASA shapes (protocol P1) and the synthetic 3-D and 4-D curl-field
 package's default settings (``fit_seds`` at fixed ``K``).  A documented refusal (``K`` above
 the number of samples) counts as handled.  Every case that does not end "optimal" is listed
 with its status and the solver's own reason.  ``--encodings`` runs one column per encoding
-("auto" is the default: the encoding :func:`seds_casadi.stability.resolve_encoding` picks);
-``--previous`` adds a column with the settings the package had when the solver issue was
-filed (``_common.published_setup``: Algorithm 1 start, minors encoding, at most 500 Ipopt
-iterations, eq. 21 alone for MSE),
-run by the same code in the same run.
+("auto" is the default: the encoding :func:`seds_casadi.model.encodings.resolve_encoding` picks);
+``--previous`` adds a column with the package's earlier defaults, those of the published
+paper-reproduction tables (``_common.published_setup``: Algorithm 1 start, minors encoding, at
+most 500 Ipopt iterations, eq. 21 alone for MSE), run by the same code in the same run.
 
 Usage: python benchmarks/bench_convergence.py [--objectives likelihood mse] [--shapes Angle ...]
        [--synthetic-only | --lasa-only] [--k 1 10] [--encodings auto minors cholesky]
@@ -26,14 +25,17 @@ import warnings
 
 import numpy as np
 
-from _common import ROOT, header, published_setup, table, write_section
-from seds_casadi.data import lasa_names, load_lasa, protocol_p1
-from seds_casadi.exceptions import InputError
-from seds_casadi.metrics import eq23
-from seds_casadi.selection import StartsFailed, fit_seds, run_tasks
-from seds_casadi.synthetic import synthetic_nonlinear
+from _common import header, published_setup, table, write_section
+from _results import RESULTS, Results, load, save
+from seds_casadi.core.exceptions import InputError
+from seds_casadi.data.lasa import lasa_names, load_lasa, protocol_p1
+from seds_casadi.data.synthetic import synthetic_nonlinear
+from seds_casadi.fit.config import FitConfig
+from seds_casadi.fit.multistart import StartsFailed
+from seds_casadi.fit.parallel import run_tasks
+from seds_casadi.fit.selection import fit_seds
+from seds_casadi.verification.measures import eq23
 
-RESULTS = ROOT / "benchmarks" / "results"
 SYNTHETIC_STARTS = {
     3: [[2.0, 1.0, 0.5], [-1.5, 2.0, -1.0], [0.5, -2.0, 1.5], [1.0, 1.5, -2.0]],
     4: [[2.0, 1.0, 0.5, -1.0], [-1.5, 2.0, -1.0, 0.5], [0.5, -2.0, 1.5, 1.0],
@@ -65,8 +67,8 @@ def one_case(args) -> dict:
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            out = fit_seds(demos.X, demos.Xd, demos.target, n_components=K, objective=objective,
-                           **kwargs)
+            config = FitConfig(n_components=K, objective=objective, **kwargs)
+            out = fit_seds(demos.X, demos.Xd, demos.target, config)
     except InputError as exc:  # a documented refusal, e.g. K > n_samples
         row.update(status="refused", reason=str(exc), wall_s=time.perf_counter() - t0)
         return row
@@ -104,8 +106,9 @@ def label(row: dict) -> str:
     return f"{row.get('encoding_used', row['encoding'])} / {row.get('initial_guess', 'algorithm1')}"
 
 
-def render(rows: list) -> str:
-    parts = [header(), "",
+def render(stored: Results) -> str:
+    rows = stored.rows
+    parts = [header(stored.runs_of()), "",
              "Default settings, one EM seed (0), fixed K. \"optimal\" is Ipopt's "
              "Solve_Succeeded; \"refused\" is a documented refusal (K above the number of "
              "samples); anything else is listed below with its cause.", ""]
@@ -180,48 +183,43 @@ def main() -> None:
     ap.add_argument("--no-write", action="store_true")
     args = ap.parse_args()
     path = RESULTS / f"bench_convergence_{args.tag}.json"
-    if args.render_only:
-        rows = json.loads(path.read_text())
-    else:
-        todo = cases(args)
-        RESULTS.mkdir(parents=True, exist_ok=True)
-        rows = json.loads(path.read_text()) if args.resume and path.exists() else []
-        done = {_key(r) for r in rows}
-        todo = [c for c in todo if _key({"case": c[0], "objective": c[2], "K": c[3],
-                                         "encoding": c[4], "initial_guess": c[5],
-                                         "setting": c[6]}) not in done]
-        print(f"{len(todo)} cases to run", flush=True)
-        for start in range(0, len(todo), args.n_jobs):  # saved as it goes: a long run can be cut
-            rows += run_tasks(one_case, todo[start:start + args.n_jobs], args.n_jobs)
-            print(json.dumps({k: v for k, v in rows[-1].items() if k != "reason"}), flush=True)
-            path.write_text(json.dumps(rows, indent=1))
-    body = render(rows)
+    if args.render_only and args.note:
+        ap.error("--note describes a measurement: give it with the run, not with --render-only")
+    if not args.render_only:
+        measure(args, path)
+    stored = load(path)
+    body = render(stored)
     print(body)
     if not args.no_write:
         write_section(f"bench_convergence_{args.tag}",
                       f"## Convergence matrix ({args.tag}; benchmarks/bench_convergence.py)\n\n"
-                      f"`python benchmarks/bench_convergence.py {' '.join(_argv())}`\n\n"
-                      + (args.note + "\n\n" if args.note else "") + body)
+                      + runs_text(stored.runs_of()) + body)
+
+
+def measure(args, path) -> None:
+    """Run the cases not yet stored (all of them without ``--resume``), saving as it goes."""
+    stored = load(path) if args.resume else Results()
+    done = {_key(r) for r in stored.rows}
+    todo = [c for c in cases(args) if _key({"case": c[0], "objective": c[2], "K": c[3],
+                                           "encoding": c[4], "initial_guess": c[5],
+                                           "setting": c[6]}) not in done]
+    print(f"{len(todo)} cases to run", flush=True)
+    rows = stored.rows
+    for start in range(0, len(todo), args.n_jobs):  # saved as it goes: a long run can be cut
+        rows += run_tasks(one_case, todo[start:start + args.n_jobs], args.n_jobs)
+        print(json.dumps({k: v for k, v in rows[-1].items() if k != "reason"}), flush=True)
+        save(path, rows, stored.runs, note=args.note)
+
+
+def runs_text(runs: list) -> str:
+    """Each run's command and note, as they were recorded."""
+    return "".join(f"`{run['command']}`\n\n" + (f"{run['note']}\n\n" if run.get("note") else "")
+                   for run in runs)
 
 
 def _key(row: dict) -> tuple:
     return (row["case"], row["objective"], row["K"], row["encoding"],
             row.get("initial_guess", "algorithm1"), row.get("setting", ""))
-
-
-def _argv() -> list:
-    import sys
-
-    argv, out, skip = sys.argv[1:], [], False
-    for a in argv:  # the run's own flags, without the rendering ones and the note
-        if skip:
-            skip = False
-        elif a == "--note":
-            skip = True
-        elif a not in ("--render-only", "--no-write", "--resume"):
-            out.append(a)
-    return out
-
 
 if __name__ == "__main__":
     main()

@@ -3,7 +3,7 @@
 K = 6 and K by BIC over 1..10; eq. 23 (mean and median over the points) per shape,
 aggregates over the shapes, the time per shape and the verification verdict.
 
-Usage: python benchmarks/bench_gmr.py [--shapes Angle Sine ...] [--no-write]
+Usage: python benchmarks/bench_gmr.py [--shapes Angle Sine ...] [--render-only] [--no-write]
 """
 
 from __future__ import annotations
@@ -14,10 +14,13 @@ import time
 import numpy as np
 
 from _common import header, summary, table, write_section
-from seds_casadi.data import lasa_names, load_lasa, protocol_p1
-from seds_casadi.init import fit_em, select_k_bic
-from seds_casadi.metrics import eq23_pointwise
-from seds_casadi.verify import verify
+from _results import RESULTS, Results, load, save
+from seds_casadi.data.lasa import lasa_names, load_lasa, protocol_p1
+from seds_casadi.fit.initial import fit_em, select_k_bic
+from seds_casadi.verification.measures import eq23_pointwise
+from seds_casadi.verification.verify import verify
+
+PATH = RESULTS / "bench_gmr.json"
 
 
 def run(shapes):
@@ -35,19 +38,21 @@ def run(shapes):
         v6 = verify(m6, demos, rollouts=False)
         vb = verify(fits[k_bic], demos, rollouts=False)
         rows.append(dict(name=name, n=demos.n_samples, e6=e6.mean(), med6=np.median(e6), t6=t6,
-                         cert6=v6.certified, k=k_bic, eb=eb.mean(), medb=np.median(eb), tb=t_bic,
-                         certb=vb.certified))
+                         cert6=bool(v6.certified), k=k_bic, eb=float(eb.mean()),
+                         medb=float(np.median(eb)), tb=t_bic, certb=bool(vb.certified)))
         print(f"[{i + 1}/{len(shapes)}] {name}: e(K=6)={e6.mean():.3f}, K_bic={k_bic}, "
               f"e(K_bic)={eb.mean():.3f}", flush=True)
     return rows
 
 
-def render(rows) -> str:
+def render(stored: Results) -> str:
+    rows = stored.rows
+
     def verdict(c):
         return "certified" if c else "not certified"
     body = [[r["name"], r["n"], r["e6"], r["med6"], f"{r['t6']:.2f}", verdict(r["cert6"]), r["k"],
              r["eb"], r["medb"], f"{r['tb']:.2f}", verdict(r["certb"])] for r in rows]
-    out = ["## Unconstrained GMR (EM only), protocol P1", "", header(), "",
+    out = ["## Unconstrained GMR (EM only), protocol P1", "", header(stored.runs_of()), "",
            "e = eq. 23 averaged over the training points (median over points beside it). "
            "Time: EM fit (K = 6) and the whole BIC sweep over K = 1..10, in seconds. "
            "Verdict: the verification module's Theorem 1 certificate.", "",
@@ -71,9 +76,18 @@ def render(rows) -> str:
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--shapes", nargs="*", default=None)
+    parser.add_argument("--render-only", action="store_true",
+                        help="re-render the table from benchmarks/results/ without fitting")
     parser.add_argument("--no-write", action="store_true", help="print only")
     args = parser.parse_args()
-    text = render(run(args.shapes or lasa_names()))
+    if args.render_only:
+        stored = load(PATH)
+    else:
+        rows = run(args.shapes or lasa_names())
+        if not args.shapes:  # a subset is a check, not the published table
+            save(PATH, rows)
+        stored = load(PATH) if not args.shapes else Results(rows=rows)
+    text = render(stored)
     print(text)
     if not args.no_write and not args.shapes:
         write_section("bench_gmr", text)

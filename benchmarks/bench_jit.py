@@ -6,7 +6,10 @@
 2. One SEDS-MSE solve (K = 6, Angle) and one SEDS-Likelihood solve, JIT off and on.
 3. The SEDS-Likelihood K sweep (1..10) on a few shapes, serial and with ``n_jobs = 2``.
 
-Usage: python benchmarks/bench_jit.py [--shapes Angle CShape Sine | --shapes all] [--no-write]
+Usage: python benchmarks/bench_jit.py [--shapes Angle CShape Sine | --shapes all] [--render-only]
+       [--no-write]
+
+The table cells are kept in benchmarks/results/bench_jit.json.
 """
 
 from __future__ import annotations
@@ -20,13 +23,17 @@ import warnings
 import numpy as np
 
 from _common import header, median_time, table, write_section
-from seds_casadi.data import load_lasa, protocol_p1
-from seds_casadi.exceptions import SolverWarning
-from seds_casadi.init import fit_em, stabilize
-from seds_casadi.parametrize import Scaling
-from seds_casadi.problem import build_problem
-from seds_casadi.selection import fit_seds
-from seds_casadi.solve import DEFAULT_MARGIN, solve
+from _results import RESULTS, Results, load, save
+from seds_casadi.core.exceptions import SolverWarning
+from seds_casadi.data.lasa import load_lasa, protocol_p1
+from seds_casadi.fit.config import FitConfig
+from seds_casadi.fit.initial import fit_em, stabilize
+from seds_casadi.fit.selection import fit_seds
+from seds_casadi.fit.solve import solve
+from seds_casadi.nlp.problem import DEFAULT_MARGIN, build_problem
+from seds_casadi.nlp.scaling import Scaling
+
+PATH = RESULTS / "bench_jit.json"
 
 
 def terms_hessian(pb, T: int):
@@ -34,9 +41,9 @@ def terms_hessian(pb, T: int):
     SX Hessian in the packed component terms (lagrangian.structured_hessian)."""
     import casadi as ca
 
-    from seds_casadi.lagrangian import stability_symbols, structured_hessian
-    from seds_casadi.objectives import component_terms
-    from seds_casadi.parametrize import ParameterVector
+    from seds_casadi.nlp.lagrangian import stability_symbols, structured_hessian
+    from seds_casadi.nlp.layout import ParameterVector
+    from seds_casadi.nlp.objectives import component_terms
 
     layout, p = pb.layout, pb.nlp["p"]
     pv = ParameterVector(layout.n_dims, T)
@@ -62,7 +69,8 @@ def hessian_times(demos) -> list:
             t0 = time.perf_counter()
             old = terms_hessian(pb, demos.n_samples)
             build_terms = time.perf_counter() - t0
-            p = pb.parameters(demos.X, demos.Xd, Scaling.from_data(demos.X, demos.Xd, demos.target))
+            scaling = Scaling.from_data(demos.X, demos.Xd, demos.target)
+            p = pb.parameters(demos.X, demos.Xd, scaling, np.eye(2))
             theta = 0.1 * rng.standard_normal(pb.layout.size)
             lam = rng.standard_normal(pb.lbg.size)
             H_new = np.asarray(pb.hess_lag(theta, p, 1.0, lam))
@@ -105,7 +113,7 @@ def sweep_times(shapes) -> list:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", SolverWarning)
                 t0 = time.perf_counter()
-                out = fit_seds(demos.X, demos.Xd, demos.target, k_range=(1, 10), n_jobs=n_jobs)
+                out = fit_seds(demos.X, demos.Xd, demos.target, FitConfig(k_range=(1, 10), n_jobs=n_jobs))
             row.append(f"{time.perf_counter() - t0:.1f}")
             results.append(out)
         same = all(abs(results[0].bic[k] - results[1].bic[k]) <= 1e-10 * abs(results[0].bic[k])
@@ -126,24 +134,12 @@ def _ratio(rows: list, i: int, j: int) -> str:
     return f"{float(rows[i][3]) / float(rows[j][3]):.2f}"
 
 
-def main():
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--shapes", nargs="+", default=["Angle", "CShape", "Sine"],
-                    help="shapes of the K sweep, or 'all' for the 30 LASA shapes")
-    ap.add_argument("--no-write", action="store_true")
-    args = ap.parse_args()
-    if args.shapes == ["all"]:
-        from seds_casadi.data import lasa_names
-
-        args.shapes = lasa_names()
-    demos = protocol_p1(load_lasa("Angle"))
-    h = hessian_times(demos)
-    print(h, flush=True)
-    s = solve_times(demos)
-    print(s, flush=True)
-    w = sweep_times(args.shapes)
-    text = "\n".join([
-        "## Compiled kernels and worker processes (`benchmarks/bench_jit.py`)", "", header(), "",
+def render(stored: Results) -> str:
+    h, s, w = ([r["cells"] for r in stored.rows if r["table"] == name]
+               for name in ("hessian", "solve", "sweep"))
+    return "\n".join([
+        "## Compiled kernels and worker processes (`benchmarks/bench_jit.py`)", "",
+        header(stored.runs_of()), "",
         "MSE Hessian of the Lagrangian, K = 6, LASA Angle (T = 696), median of 7 evaluations, "
         "the form it had before its natural parameters and today's, each interpreted and "
         "compiled, in one run:", "",
@@ -156,10 +152,33 @@ def main():
         "SEDS-Likelihood K sweep 1..10 (one start per K), serial and in 2 worker processes:", "",
         table(["shape", "serial [s]", "n_jobs = 2 [s]", "speed-up", "K chosen", "same BIC curve (1e-10)"],
               w), ""])
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--shapes", nargs="+", default=["Angle", "CShape", "Sine"],
+                    help="shapes of the K sweep, or 'all' for the 30 LASA shapes")
+    ap.add_argument("--render-only", action="store_true",
+                    help="re-render the tables from benchmarks/results/ without measuring")
+    ap.add_argument("--no-write", action="store_true")
+    args = ap.parse_args()
+    if args.shapes == ["all"]:
+        from seds_casadi.data.lasa import lasa_names
+
+        args.shapes = lasa_names()
+    if not args.render_only:
+        demos = protocol_p1(load_lasa("Angle"))
+        h = hessian_times(demos)
+        print(h, flush=True)
+        s = solve_times(demos)
+        print(s, flush=True)
+        w = sweep_times(args.shapes)
+        save(PATH, [{"table": name, "cells": cells}
+                    for name, part in (("hessian", h), ("solve", s), ("sweep", w)) for cells in part])
+    text = render(load(PATH))
     print(text)
     if not args.no_write:
         write_section("bench_jit", text)
-
 
 if __name__ == "__main__":
     main()

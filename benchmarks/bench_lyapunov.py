@@ -14,22 +14,22 @@ Usage: python benchmarks/bench_lyapunov.py [--objectives likelihood mse] [--shap
 from __future__ import annotations
 
 import argparse
-import json
 import time
 import warnings
 
 import numpy as np
 
-from _common import ROOT, header, published_setup, summary, table, write_section
-from seds_casadi.data import lasa_names, load_lasa, protocol_p1
-from seds_casadi.exceptions import SolverWarning
-from seds_casadi.metrics import eq23
-from seds_casadi.selection import fit_seds
-from seds_casadi.solve import DEFAULT_MARGIN
-from seds_casadi.stability import condition_number, fraction_away
-from seds_casadi.verify import verify
+from _common import header, published_setup, summary, table, write_section
+from _results import RESULTS, combine, load, store
+from seds_casadi.core.exceptions import SolverWarning
+from seds_casadi.data.lasa import lasa_names, load_lasa, protocol_p1
+from seds_casadi.fit.config import FitConfig
+from seds_casadi.fit.selection import fit_seds
+from seds_casadi.model.lyapunov import condition_number, fraction_away
+from seds_casadi.nlp.problem import DEFAULT_MARGIN
+from seds_casadi.verification.measures import eq23
+from seds_casadi.verification.verify import verify
 
-RESULTS = ROOT / "benchmarks" / "results"
 CONFIGS = {"k6": ("K = 6, P learned jointly", dict(n_components=6, lyapunov_solve="joint")),
            "k6_two_stage": ("K = 6, P fixed from the data (two-stage)",
                             dict(n_components=6, lyapunov_solve="two-stage")),
@@ -45,8 +45,8 @@ def one(demos, objective, **kwargs):
     kwargs = {"lyapunov": "learned", **kwargs}
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", SolverWarning)
-        out = fit_seds(demos.X, demos.Xd, demos.target, objective=objective,
-                       **published_setup(objective), **kwargs)
+        config = FitConfig(objective=objective, **published_setup(objective), **kwargs)
+        out = fit_seds(demos.X, demos.Xd, demos.target, config)
     wall = time.perf_counter() - t0
     model = out.result.model
     rep = verify(model, demos, margin=DEFAULT_MARGIN, rollouts=False)
@@ -58,27 +58,15 @@ def one(demos, objective, **kwargs):
             "certified": bool(rep.certified), "winner": winner.metric_start,
             "iters_by_start": {s.metric_start: s.iterations for s in chosen},
             "status_by_start": {s.metric_start: s.status for s in chosen},
-            "away_learned": fraction_away(E, demos.Xd, model.lyapunov),
-            "cond_P": 1.0 if model.lyapunov is None else condition_number(model.lyapunov),
-            "away_identity": fraction_away(E, demos.Xd)}
+            "away_learned": fraction_away(E, demos.Xd, model.metric),
+            "cond_P": 1.0 if model.metric_is_identity else condition_number(model.metric),
+            "away_identity": fraction_away(E, demos.Xd, np.eye(E.shape[1]))}
 
 
 def identity_e(row: dict, key: str) -> float | None:
     """eq. 23 of the P = I model for the same configuration, measured in the same run."""
     ident = row.get(IDENTITY_OF[key])
     return None if ident is None else ident["e"]
-
-
-def _store(path, name: str, results: dict) -> None:
-    """Merge one shape's results into the JSON file under a lock (runs may share the file)."""
-    import fcntl
-
-    RESULTS.mkdir(exist_ok=True)
-    with open(path.with_suffix(".lock"), "w") as lock:
-        fcntl.flock(lock, fcntl.LOCK_EX)
-        rows = {r["name"]: r for r in json.loads(path.read_text())} if path.exists() else {}
-        rows.setdefault(name, {"name": name}).update(results)
-        path.write_text(json.dumps(list(rows.values()), indent=1))
 
 
 def run(shapes, objectives, configs):
@@ -89,23 +77,23 @@ def run(shapes, objectives, configs):
             results = {key: one(demos, obj, **CONFIGS[key][1]) for key in configs}
             msg = ", ".join(f"{k} e={v['e']:.3f} ({v['winner']})" for k, v in results.items())
             print(f"[{obj} {i + 1}/{len(shapes)}] {name}: {msg}", flush=True)
-            _store(path, name, results)
+            store(path, {"name": name}, results)
 
 
 def render(objectives) -> str:
+    files = {obj: load(RESULTS / f"bench_lyapunov_{obj}.json") for obj in objectives}
     out = ["## Learned Lyapunov metric on LASA, protocol P1 (`benchmarks/bench_lyapunov.py`)", "",
-           header(), "",
+           header(combine(list(files.values())).runs_of()), "",
            "Learned P: every EM seed is solved from two starts, the data's metric (constrained "
-           "regression of each A_k, `init.project`) and P = I (Algorithm 1); the best certified "
+           "regression of each A_k, `fit.initial.project`) and P = I (Algorithm 1); the best certified "
            "objective wins. e = eq. 23 on the training points; the P = I columns are the P = I "
            "models of the same configuration, measured in the same run. away = fraction of "
            "training samples with e^T P xd > 0, which no model certified by V = e^T P e can "
            "follow. verdict = the verification module's certificate with the model's own P.", ""]
     for obj in objectives:
-        path = RESULTS / f"bench_lyapunov_{obj}.json"
-        if not path.exists():
+        rows = files[obj].rows
+        if not rows:
             continue
-        rows = json.loads(path.read_text())
         label = "SEDS-Likelihood" if obj == "likelihood" else "SEDS-MSE"
         for key in IDENTITY_OF:
             text = CONFIGS[key][0]

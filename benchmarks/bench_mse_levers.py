@@ -23,19 +23,22 @@ import json
 import statistics
 import warnings
 
-from _common import ROOT, header, table, write_section
-from seds_casadi.data import lasa_names, load_lasa, protocol_p1
-from seds_casadi.exceptions import SolverWarning
-from seds_casadi.init import fit_em
-from seds_casadi.metrics import eq23
-from seds_casadi.parametrize import Scaling
-from seds_casadi.problem import DEFAULT_DELTA, build_problem
-from seds_casadi.selection import initial_guess
-from seds_casadi.solve import DEFAULT_MARGIN, solve
-from seds_casadi.stability import start_headroom
+import numpy as np
+
+from _common import header, table, write_section
+from _results import RESULTS, Results, load, save
+from seds_casadi.core.exceptions import SolverWarning
+from seds_casadi.data.lasa import lasa_names, load_lasa, protocol_p1
+from seds_casadi.fit.initial import feasible_start as initial_guess
+from seds_casadi.fit.initial import fit_em
+from seds_casadi.fit.solve import solve
+from seds_casadi.model.lyapunov import start_headroom
+from seds_casadi.nlp.problem import DEFAULT_DELTA, DEFAULT_MARGIN, build_problem
+from seds_casadi.nlp.scaling import Scaling
+from seds_casadi.verification.measures import eq23
 
 K = 6
-RESULTS = ROOT / "benchmarks" / "results" / "bench_mse_levers.json"
+PATH = RESULTS / "bench_mse_levers.json"
 LEVERS = ("default", "from likelihood", "Gauss-Newton, then exact")
 GAUSS_NEWTON_ITERATIONS = 100
 
@@ -45,8 +48,9 @@ def run_shape(name: str) -> list[dict]:
     X, Xd, target = demos.X, demos.Xd, demos.target
     em = fit_em(X, Xd, K, attractor=target, random_state=0)
     # the start fit_seds makes: the constrained regression with its headroom above the floor
-    headroom = start_headroom(DEFAULT_DELTA, X.shape[1], None) / Scaling.from_data(X, Xd, target).rate
-    guess = initial_guess(em, X, Xd, target, DEFAULT_MARGIN, None, headroom)
+    identity = np.eye(X.shape[1])
+    headroom = start_headroom(DEFAULT_DELTA, identity) / Scaling.from_data(X, Xd, target).rate
+    guess = initial_guess(em, X, Xd, target, DEFAULT_MARGIN, identity, headroom)
     mse = build_problem(K, X.shape[1], X.shape[0], objective="mse")
     lik = build_problem(K, X.shape[1], X.shape[0], objective="likelihood")
 
@@ -75,8 +79,8 @@ def run_shape(name: str) -> list[dict]:
     return rows
 
 
-def render(rows: list) -> str:
-    summary = []
+def render(stored: Results) -> str:
+    rows, summary = stored.rows, []
     for lever in LEVERS:
         sel = [r for r in rows if r["lever"] == lever]
         summary.append([lever, len(sel), sum(r["status"] == "optimal" for r in sel),
@@ -89,7 +93,7 @@ def render(rows: list) -> str:
     per = [[shape] + [f"{c[lv]['status']} / {c[lv]['iters']} / {c[lv]['solve_s']:.2f} / "
                       f"{c[lv]['eq23']:.3f}" for lv in LEVERS] for shape, c in by_shape.items()]
     return "\n".join([
-        header(), "",
+        header(stored.runs_of()), "",
         f"K = {K}, EM seed 0, the constrained-regression start, today's defaults otherwise; "
         "iterations and solve time are summed over a lever's solves (solvers built beforehand); "
         f"status and eq. 23 are the final solve's. The Gauss-Newton solve stops after at most "
@@ -106,15 +110,13 @@ def main() -> None:
     ap.add_argument("--render-only", action="store_true")
     ap.add_argument("--no-write", action="store_true")
     args = ap.parse_args()
-    if args.render_only:
-        rows = json.loads(RESULTS.read_text())
-    else:
+    if not args.render_only:
         rows = []
         for name in args.shapes or lasa_names():
             rows += run_shape(name)
             print(json.dumps(rows[-3:]), flush=True)
-            RESULTS.write_text(json.dumps(rows, indent=1))
-    body = render(rows)
+            save(PATH, rows)  # saved as it goes: a long run can be cut
+    body = render(load(PATH))
     print(body)
     if not args.no_write:
         write_section("bench_mse_levers", "## SEDS-MSE: a likelihood start and a Gauss-Newton "

@@ -23,14 +23,15 @@ import warnings
 
 import numpy as np
 
-from _common import header, published_setup, summary, table, write_section
+from _common import header, published_setup, run_notes, summary, table, write_section
 from _results import RESULTS, load, store
-from seds_casadi.data import load_lasa, protocol_p1
-from seds_casadi.exceptions import SolverWarning
-from seds_casadi.metrics import eq23
-from seds_casadi.selection import fit_seds
-from seds_casadi.solve import DEFAULT_MARGIN
-from seds_casadi.verify import verify
+from seds_casadi.core.exceptions import SolverWarning
+from seds_casadi.data.lasa import load_lasa, protocol_p1
+from seds_casadi.fit.config import FitConfig
+from seds_casadi.fit.selection import fit_seds
+from seds_casadi.nlp.problem import DEFAULT_MARGIN
+from seds_casadi.verification.measures import eq23
+from seds_casadi.verification.verify import verify
 
 SHAPES = [f"Multi_Models_{i}" for i in range(1, 5)]
 PATH = RESULTS / "bench_multi_models.json"
@@ -49,8 +50,8 @@ def one(demos, **kwargs) -> dict:
     t0 = time.perf_counter()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", SolverWarning)
-        out = fit_seds(demos.X, demos.Xd, demos.target, k_range=(1, 10),
-                       **published_setup(kwargs.get("objective", "likelihood")), **kwargs)
+        setup = published_setup(kwargs.get("objective", "likelihood"))
+        out = fit_seds(demos.X, demos.Xd, demos.target, FitConfig(k_range=(1, 10), **setup, **kwargs))
     wall = time.perf_counter() - t0
     model = out.result.model
     rep = verify(model, demos, margin=DEFAULT_MARGIN)
@@ -63,22 +64,23 @@ def one(demos, **kwargs) -> dict:
             "spurious": len(rep.spurious_equilibria)}
 
 
-def run(shapes, configs) -> None:
+def run(shapes, configs, note) -> None:
     for i, name in enumerate(shapes):
         demos = protocol_p1(load_lasa(name))
         for key in configs:
             res = one(demos, **CONFIGS[key][1])
-            store(PATH, name, {key: res})
+            store(PATH, {"name": name}, {key: res}, note)
             print(f"[{i + 1}/{len(shapes)}] {name} {key}: K={res['K']} e={res['e']:.3f} "
                   f"{'certified' if res['certified'] else 'NOT certified'} demo starts "
                   f"{res['demo_converged']}/{res['n_demo']} in {res['wall_s']:.1f} s", flush=True)
 
 
 def render() -> str:
-    rows = load(PATH, SHAPES)
+    stored = load(PATH)
+    rows = stored.ordered("name", SHAPES)
     out = ["## One model, several ways of doing a task: LASA Multi_Models "
            "(`benchmarks/bench_multi_models.py`)",
-           "", header(), "",
+           "", header(stored.runs_of(rows)), "",
            "Each shape's 7 demos reach one target by two or three different routes and are pooled "
            "into one model (protocol P1). e = eq. 23 on the training points; verdict = the "
            "verification module's (Theorem 1 with the model's own P, plus sampled evidence); "
@@ -109,7 +111,7 @@ def render() -> str:
                    f"certified {sum(c['certified'] for c in have)}/{len(have)}; every demo start "
                    f"reaches the target on {n_ok}/{len(have)}; median wall "
                    f"{summary(c['wall_s'] for c in have)['median']:.1f} s.")
-    return "\n".join(out)
+    return "\n".join(out + run_notes(stored.runs_of(rows)))
 
 
 def main():
@@ -118,11 +120,13 @@ def main():
     ap.add_argument("--configs", nargs="+", default=list(CONFIGS), choices=list(CONFIGS))
     ap.add_argument("--render-only", action="store_true")
     ap.add_argument("--no-write", action="store_true")
-    ap.add_argument("--note", default="", help="a sentence added to the section (e.g. the load)")
+    ap.add_argument("--note", default="", help="a sentence on how the run was made, kept with it")
     args = ap.parse_args()
+    if args.render_only and args.note:
+        ap.error("--note describes a measurement: give it with the run, not with --render-only")
     if not args.render_only:
-        run(args.shapes, args.configs)
-    text = render() + (f"\n- Note: {args.note}" if args.note else "")
+        run(args.shapes, args.configs, args.note)
+    text = render()
     print(text)
     if not args.no_write:
         write_section("bench_multi_models", text)

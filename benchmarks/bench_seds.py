@@ -18,27 +18,26 @@ comparison; today's defaults are measured by bench_convergence.py.
 from __future__ import annotations
 
 import argparse
-import json
 import time
 
 import numpy as np
 
-from _common import ROOT, header, published_setup, summary, table, write_section
-from seds_casadi.data import lasa_names, load_lasa, protocol_p1
-from seds_casadi.init import fit_em
-from seds_casadi.metrics import eq23
-from seds_casadi.model import parameter_count
-from seds_casadi.selection import fit_seds
-from seds_casadi.solve import DEFAULT_MARGIN
-from seds_casadi.verify import verify
-
-RESULTS = ROOT / "benchmarks" / "results"
+from _common import header, published_setup, summary, table, write_section
+from _results import RESULTS, Results, current_run, load, save
+from seds_casadi.data.lasa import lasa_names, load_lasa, protocol_p1
+from seds_casadi.fit.config import FitConfig
+from seds_casadi.fit.initial import fit_em
+from seds_casadi.fit.selection import fit_seds
+from seds_casadi.model.gmm import parameter_count
+from seds_casadi.nlp.problem import DEFAULT_MARGIN
+from seds_casadi.verification.measures import eq23
+from seds_casadi.verification.verify import verify
 
 
 def one(demos, objective, **kwargs):
     t0 = time.perf_counter()
-    out = fit_seds(demos.X, demos.Xd, demos.target, objective=objective,
-                   **published_setup(objective), **kwargs)
+    config = FitConfig(objective=objective, **published_setup(objective), **kwargs)
+    out = fit_seds(demos.X, demos.Xd, demos.target, config)
     wall = time.perf_counter() - t0
     model = out.result.model
     rep = verify(model, demos, margin=kwargs.get("margin", DEFAULT_MARGIN), rollouts=False)
@@ -86,8 +85,9 @@ def verdict(c):
     return "certified" if c else "NOT certified"
 
 
-def render(rows, objectives, starts) -> str:
-    out = [f"## SEDS ({', '.join(objectives)}) on LASA, protocol P1", "", header(), "",
+def render(stored: Results, objectives, starts) -> str:
+    rows = stored.rows
+    out = [f"## SEDS ({', '.join(objectives)}) on LASA, protocol P1", "", header(stored.runs_of()), "",
            "e = eq. 23 averaged over the training points; wall = training wall time per shape in "
            "seconds including the symbolic build (and, for the sweep, all ten K); iters = solver "
            "iterations of the chosen solve; n_p = free parameters (docs/design.md section 3); verdict = "
@@ -143,22 +143,23 @@ def main():
                         help="re-render the tables from benchmarks/results/ without solving")
     args = parser.parse_args()
     tag = "_".join(args.objectives)
+    path = RESULTS / f"bench_seds_{tag}.json"
     if args.render_only:
-        rows = json.loads((RESULTS / f"bench_seds_{tag}.json").read_text())
-        for r in rows:
+        stored = load(path)
+        for r in stored.rows:
             r.setdefault("away", away_fraction(protocol_p1(load_lasa(r["name"]))))
     else:
         rows = run(args.shapes or lasa_names(), args.objectives, args.starts, not args.no_sweep)
-    text = render(rows, args.objectives, args.starts)
+        run_id, record = current_run()
+        stored = Results(rows=[{**r, "runs": [run_id]} for r in rows], runs={run_id: record})
+    text = render(stored, args.objectives, args.starts)
     print(text)
     if args.shapes:  # a subset is a check, not the published table
         return
     if not args.render_only:  # the raw rows are kept whether or not the docs are written
-        RESULTS.mkdir(exist_ok=True)
-        (RESULTS / f"bench_seds_{tag}.json").write_text(json.dumps(rows, indent=1, default=float))
+        save(path, stored.rows, stored.runs)
     if not args.no_write:
         write_section(f"bench_seds_{tag}", text)
-
 
 if __name__ == "__main__":
     main()

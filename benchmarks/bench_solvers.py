@@ -1,8 +1,10 @@
 """Solver benchmark: Ipopt exact / limited-memory / SQP on LASA shapes (protocol P1, K = 6).
 
-Writes its section of docs/benchmarks.md between the bench_solvers markers and prints it.
+Keeps the rows in benchmarks/results/bench_solvers_OBJECTIVE.json, writes its section of
+docs/benchmarks.md between the bench_solvers markers and prints it.
 
-    /tmp/venv/bin/python benchmarks/bench_solvers.py [--shapes Angle CShape Sine] [--repeats 1]
+    python benchmarks/bench_solvers.py [--objective likelihood] [--shapes Angle CShape Sine]
+        [--repeats 1] [--render-only] [--no-write]
 """
 
 from __future__ import annotations
@@ -13,11 +15,13 @@ import time
 import warnings
 
 from _common import header, write_section
-from seds_casadi.data import load_lasa, protocol_p1
-from seds_casadi.init import fit_em, stabilize
-from seds_casadi.metrics import eq23
-from seds_casadi.problem import build_problem
-from seds_casadi.solve import DEFAULT_MARGIN, SolverWarning, solve
+from _results import RESULTS, Results, load, save
+from seds_casadi.core.exceptions import SolverWarning
+from seds_casadi.data.lasa import load_lasa, protocol_p1
+from seds_casadi.fit.initial import fit_em, stabilize
+from seds_casadi.fit.solve import solve
+from seds_casadi.nlp.problem import DEFAULT_MARGIN, build_problem
+from seds_casadi.verification.measures import eq23
 
 
 def run_one(shape: str, solver: str, objective: str, K: int, repeats: int) -> dict:
@@ -37,18 +41,41 @@ def run_one(shape: str, solver: str, objective: str, K: int, repeats: int) -> di
         t = res.timings
         ip = t.get("ipopt", {})
         rows.append({
-            "build": t_sym + t["build_s"], "solve": t["solve_s"], "iters": res.iterations,
+            "build": t_sym + t["build_s"], "solve": t["solve_s"], "iters": int(res.iterations),
             "f": t.get("nlp_f", 0.0) + t.get("nlp_fg", 0.0),
             "grad": t.get("nlp_grad_f", 0.0) + t.get("nlp_jac_g", 0.0) + t.get("nlp_jac_fg", 0.0),
             "hess": t.get("nlp_hess_l", 0.0),
             "lin": ip.get("LinearSystemFactorization", 0.0) + ip.get("LinearSystemBackSolve", 0.0)
             if ip else float("nan"),
             "status": res.status, "eq23": eq23(Xd, res.model.velocity(X)),
-            "obj": res.objective_value, "n": X.shape[0],
+            "obj": res.objective_value, "n": int(X.shape[0]),
         })
     med = {k: statistics.median(r[k] for r in rows) for k in rows[0]
            if isinstance(rows[0][k], float) and k != "eq23"}
-    return {**rows[-1], **med}
+    return {"shape": shape, "solver": solver, "repeats": repeats, "K": K, **rows[-1], **med}
+
+
+def render(stored: Results, objective: str) -> str:
+    first = stored.rows[0] if stored.rows else {"K": "-", "repeats": "-"}
+    lines = [
+        f"## Solvers, {objective} (benchmarks/bench_solvers.py)",
+        "",
+        header(stored.runs_of()),
+        f"Protocol P1, K = {first['K']}, objective {objective}, margin {DEFAULT_MARGIN:g} 1/s, "
+        f"initial guess Algorithm 1 (EM seed 0); median of {first['repeats']} run(s). "
+        "build = symbolic problem + solver construction; solve = wall time of the solver "
+        "call; f / grad / Hessian = CasADi `t_wall_nlp_*` totals (grad includes the "
+        "constraint Jacobian); lin. = Ipopt's LinearSystemFactorization + BackSolve.",
+        "",
+        "| shape | T | solver | status | iters | build s | solve s | f s | grad s | Hessian s "
+        "| lin. s | objective | eq. 23 |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    lines += [f"| {r['shape']} | {r['n']} | {r['solver']} | {r['status']} | {r['iters']} | "
+              f"{r['build']:.3f} | {r['solve']:.3f} | {r['f']:.3f} | {r['grad']:.3f} | "
+              f"{r['hess']:.3f} | {r['lin']:.3f} | {r['obj']:.4f} | {r['eq23']:.3f} |"
+              for r in stored.rows]
+    return "\n".join(lines) + "\n"
 
 
 def main(argv=None) -> str:
@@ -58,37 +85,23 @@ def main(argv=None) -> str:
     ap.add_argument("--objective", default="likelihood")
     ap.add_argument("--K", type=int, default=6)
     ap.add_argument("--repeats", type=int, default=1)
+    ap.add_argument("--render-only", action="store_true",
+                    help="re-render the table from benchmarks/results/ without solving")
     ap.add_argument("--no-write", action="store_true")
     args = ap.parse_args(argv)
-    lines = [
-        f"## Solvers, {args.objective} (benchmarks/bench_solvers.py)",
-        "",
-        header(),
-        f"Protocol P1, K = {args.K}, objective {args.objective}, margin {DEFAULT_MARGIN:g} 1/s, "
-        f"initial guess Algorithm 1 (EM seed 0); median of {args.repeats} run(s). "
-        "build = symbolic problem + solver construction; solve = wall time of the solver "
-        "call; f / grad / Hessian = CasADi `t_wall_nlp_*` totals (grad includes the "
-        "constraint Jacobian); lin. = Ipopt's LinearSystemFactorization + BackSolve.",
-        "",
-        "| shape | T | solver | status | iters | build s | solve s | f s | grad s | Hessian s "
-        "| lin. s | objective | eq. 23 |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
-    ]
-    for shape in args.shapes:
-        for solver in args.solvers:
-            r = run_one(shape, solver, args.objective, args.K, args.repeats)
-            lines.append(
-                f"| {shape} | {r['n']} | {solver} | {r['status']} | {r['iters']} | "
-                f"{r['build']:.3f} | {r['solve']:.3f} | {r['f']:.3f} | {r['grad']:.3f} | "
-                f"{r['hess']:.3f} | {r['lin']:.3f} | {r['obj']:.4f} | {r['eq23']:.3f} |"
-            )
-            print(lines[-1], flush=True)
-    lines.append("")
-    section = "\n".join(lines)
+    path = RESULTS / f"bench_solvers_{args.objective}.json"
+    if not args.render_only:
+        rows = []
+        for shape in args.shapes:
+            for solver in args.solvers:
+                rows.append(run_one(shape, solver, args.objective, args.K, args.repeats))
+                print(rows[-1], flush=True)
+        save(path, rows)
+    section = render(load(path), args.objective)
+    print(section)
     if not args.no_write:
         write_section(f"bench_solvers_{args.objective}", section)
     return section
-
 
 if __name__ == "__main__":
     main()

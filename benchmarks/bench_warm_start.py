@@ -7,7 +7,9 @@ Algorithm 1, one solve) and warm (one solve from the previous model,
 problem size; the fresh fit pays it, the warm fit reuses it).  Accuracy: eq. 23 on the old
 demos (1-4) and the new ones (5-7).
 
-Usage: python benchmarks/bench_warm_start.py [--shapes A B ..] [--no-write]
+Usage: python benchmarks/bench_warm_start.py [--shapes A B ..] [--render-only] [--no-write]
+
+The table cells are kept in benchmarks/results/bench_warm_start.json.
 
 The SEDS fits use the settings the published tables were measured with
 (``_common.published_setup``: the paper's Algorithm 1 start and minors encoding, eq. 21 alone
@@ -17,13 +19,15 @@ for MSE); bench_convergence.py measures today's defaults.
 from __future__ import annotations
 
 import argparse
-import os
 
 from _common import header, published_setup, table, write_section
+from _results import RESULTS, Results, load, save
 from seds_casadi import Demos, load_lasa, protocol_p1
-from seds_casadi.metrics import eq23
-from seds_casadi.selection import fit_seds
+from seds_casadi.fit.config import FitConfig
+from seds_casadi.fit.selection import fit_seds
+from seds_casadi.verification.measures import eq23
 
+PATH = RESULTS / "bench_warm_start.json"
 SHAPES = ("Angle", "CShape", "Sine", "GShape")
 K = 5
 N_OLD = 4
@@ -33,11 +37,11 @@ def one_shape(shape: str) -> list:
     demos = protocol_p1(load_lasa(shape))
     old = Demos(demos.demos[:N_OLD], demos.target, "old")
     new = Demos(demos.demos[N_OLD:], demos.target, "new")
-    previous = fit_seds(old.X, old.Xd, old.target, n_components=K,
-                        **published_setup()).result.model
-    fresh = fit_seds(demos.X, demos.Xd, demos.target, n_components=K, **published_setup())
-    warm = fit_seds(demos.X, demos.Xd, demos.target, init_model=previous,
-                    encoding=published_setup()["encoding"])
+    config = FitConfig(n_components=K, **published_setup())
+    previous = fit_seds(old.X, old.Xd, old.target, config).result.model
+    fresh = fit_seds(demos.X, demos.Xd, demos.target, config)
+    warm = fit_seds(demos.X, demos.Xd, demos.target, FitConfig(encoding=published_setup()["encoding"]),
+                    init_model=previous)
 
     def score(model, part):
         return eq23(part.Xd, model.velocity(part.X))
@@ -62,30 +66,37 @@ COLUMNS = ["shape", "previous: old", "previous: new",
            "components projected at the start"]
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--shapes", nargs="+", default=list(SHAPES))
-    parser.add_argument("--no-write", action="store_true")
-    args = parser.parse_args()
-    load = os.getloadavg()[0]
-    rows = [one_shape(shape) for shape in args.shapes]
-    text = "\n\n".join([
+def render(stored: Results) -> str:
+    runs = stored.runs_of()
+    load_text = " and ".join(f"{run['load_average']:.2f}" for run in runs if "load_average" in run)
+    return "\n\n".join([
         "## Incremental retraining, warm start vs fresh (`benchmarks/bench_warm_start.py`)",
-        header(),
+        header(runs),
         f"LASA, protocol P1, SEDS-Likelihood K = {K}, margin 1e-3, Ipopt. The previous model is "
         f"fitted on demos 1-{N_OLD}; demos {N_OLD + 1}-7 are then added and all 7 are fitted "
         "fresh (EM seed 0, Algorithm 1, one solve) and warm (one solve from the previous model; "
         "components that missed the margin plus the solver's headroom are projected onto it "
         "first). Times are wall seconds of the fit without the NLP's symbolic build. 'old' and "
         f"'new' are eq. 23 on demos 1-{N_OLD} and {N_OLD + 1}-7 (lower is better). The machine's "
-        f"load average was {load:.2f} when the run started (other jobs share its cores). A warm "
-        "start stays near the previous model's local optimum: on the new demos it may end worse "
-        "or better than a fresh fit, which starts from EM on all the data.",
-        table(COLUMNS, rows)])
+        f"load average was {load_text or 'not recorded'} when the run started (other jobs share "
+        "its cores). A warm start stays near the previous model's local optimum: on the new demos "
+        "it may end worse or better than a fresh fit, which starts from EM on all the data.",
+        table(COLUMNS, [r["cells"] for r in stored.rows])])
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--shapes", nargs="+", default=list(SHAPES))
+    parser.add_argument("--render-only", action="store_true",
+                        help="re-render the table from benchmarks/results/ without fitting")
+    parser.add_argument("--no-write", action="store_true")
+    args = parser.parse_args()
+    if not args.render_only:
+        save(PATH, [{"shape": shape, "cells": one_shape(shape)} for shape in args.shapes])
+    text = render(load(PATH))
     print(text)
     if not args.no_write:
         write_section("bench_warm_start", text)
-
 
 if __name__ == "__main__":
     main()

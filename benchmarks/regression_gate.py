@@ -1,6 +1,6 @@
 """CI regression gate: the shipped Angle and Sine problem files against stored references.
 
-Each problem file is solved by ``seds-casadi solve`` (``pipeline.run_problem``) into a
+Each problem file is solved by ``seds-casadi solve`` (``app.pipeline.run_problem``) into a
 temporary folder.  The gate fails when
 
 - the pooled eq. 23 on the training demos is worse than the reference by more than
@@ -24,7 +24,7 @@ import warnings
 from pathlib import Path
 
 from _common import ROOT
-from seds_casadi.pipeline import run_problem
+from seds_casadi.app.pipeline import run_problem
 
 REFERENCE = ROOT / "benchmarks" / "results" / "regression_reference.json"
 PROBLEMS = ("problems/lasa_angle.toml", "problems/lasa_sine_mse.toml")

@@ -19,11 +19,13 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from seds_casadi import SEDS
-from seds_casadi import second_order as so
-from seds_casadi.data import preprocess
-from seds_casadi.exceptions import SolverWarning
-from seds_casadi.simulate import rollout
-from seds_casadi.synthetic import synthetic_loop
+from seds_casadi.core.exceptions import SolverWarning
+from seds_casadi.data.preprocess import preprocess
+from seds_casadi.data.states import positions
+from seds_casadi.data.synthetic import synthetic_loop
+from seds_casadi.simulate.rollout import rollout
+from seds_casadi.simulate.states import rollout_states
+from seds_casadi.verification.measures import reproduction_scores
 
 SUBSAMPLE = 6
 MAX_ITER = 500  # Ipopt iterations (docs/benchmarks.md: 150 are not enough here)
@@ -45,8 +47,8 @@ def position_rollouts(est, raw):
     """Positions and times of rollouts from the demos' starts (at rest for order 2)."""
     x0 = np.array([demo.positions[0] for demo in raw.demos])
     if est.order == 2:
-        result = so.rollout_states(est.model_, x0, **ROLLOUT)
-        return [so.positions(tr) for tr in result.trajectories], result.times
+        result = rollout_states(est.model_, x0, **ROLLOUT)
+        return [positions(tr) for tr in result.trajectories], result.times
     result = rollout(est.model_, x0, attractor=est.model_.attractor, **ROLLOUT)
     return result.trajectories, result.times
 
@@ -59,7 +61,7 @@ def main(out_dir: Path) -> int:
     labels = ("first order", "second order")
     for ax, label, est in zip(axes, labels, fit_both(raw), strict=True):
         paths, times = position_rollouts(est, raw)
-        scores = so.reproduction_scores(paths, times, raw)
+        scores = reproduction_scores(paths, times, raw)
         status = est.solve_result_.status
         print(f"{label}: {est.verification_.statement}; n_dims = {est.model_.n_dims}; "
               f"DTW per point = {scores['dtw_per_point']:.4f} m; loops = {scores['loops']}/5; "

@@ -19,8 +19,8 @@ from matplotlib.figure import Figure
 
 from _png import save_png
 from seds_casadi import SEDS, load_lasa, protocol_p1
-from seds_casadi.metrics import eq23
-from seds_casadi.plotting import extent_of, plot_streamlines
+from seds_casadi.app.plotting import extent_of, plot_streamlines
+from seds_casadi.verification.measures import eq23
 
 SHAPES = [f"Multi_Models_{i}" for i in range(1, 5)]
 ROUTE_RADIUS_REL = 0.2  # demos starting within this fraction of the data extent share a route

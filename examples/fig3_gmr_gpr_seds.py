@@ -3,7 +3,7 @@
 Usage: python examples/fig3_gmr_gpr_seds.py [SHAPE] [OUT_DIR]   (default Angle, examples/out/)
 
 GMR (EM only) and SEDS-Likelihood get K = 6, GPR one scikit-learn GaussianProcessRegressor per
-output dimension (seds_casadi.baselines); all three learn from the same protocol P1 data and go
+output dimension (seds_casadi.fit.baselines); all three learn from the same protocol P1 data and go
 through the verification module with the same settings. Each panel shows the streamlines, the
 demos (black) and the verification's rollouts (red) from the demo starts and 64 random starts.
 Grey shading marks where the field is slower than 1% of the demos' median speed: there a motion
@@ -19,11 +19,11 @@ from matplotlib.figure import Figure
 
 from _png import save_png
 from seds_casadi import SEDS, load_lasa, protocol_p1
-from seds_casadi.baselines import GPRBaseline
-from seds_casadi.init import fit_em
-from seds_casadi.metrics import eq23
-from seds_casadi.plotting import extent_of, plot_streamlines
-from seds_casadi.verify import verify
+from seds_casadi.app.plotting import extent_of, plot_streamlines
+from seds_casadi.fit.baselines import GPRBaseline
+from seds_casadi.fit.initial import fit_em
+from seds_casadi.verification.measures import eq23
+from seds_casadi.verification.verify import verify
 
 
 def models(demos) -> list:

@@ -11,11 +11,11 @@ from pathlib import Path
 
 import numpy as np
 
-from seds_casadi.plotting import figure_counterexample
-from seds_casadi.report import write_report
-from seds_casadi.simulate import rollout
-from seds_casadi.verify import verify
-from seds_casadi.zoo import counterexample
+from seds_casadi.app.plotting import figure_counterexample
+from seds_casadi.app.report import write_report
+from seds_casadi.model.zoo import counterexample
+from seds_casadi.simulate.rollout import rollout
+from seds_casadi.verification.verify import verify
 
 
 def main(out_dir: Path) -> int:

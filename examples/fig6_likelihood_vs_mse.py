@@ -17,8 +17,8 @@ from matplotlib.figure import Figure
 
 from _png import save_png
 from seds_casadi import SEDS, load_lasa, protocol_p1
-from seds_casadi.metrics import eq23
-from seds_casadi.plotting import extent_of, plot_streamlines
+from seds_casadi.app.plotting import extent_of, plot_streamlines
+from seds_casadi.verification.measures import eq23
 
 SHAPES = ["Angle", "CShape", "Sine", "WShape"]
 OBJECTIVES = (("likelihood", "SEDS-Likelihood"), ("mse", "SEDS-MSE"))

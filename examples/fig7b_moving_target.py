@@ -18,10 +18,10 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from seds_casadi import SEDS, load_lasa, protocol_p1
-from seds_casadi.metrics import final_distance, tracking_error
-from seds_casadi.motion import TargetPath
-from seds_casadi.plotting import plot_streamlines
-from seds_casadi.simulate import rollout
+from seds_casadi.app.plotting import plot_streamlines
+from seds_casadi.simulate.motion import TargetPath
+from seds_casadi.simulate.rollout import rollout
+from seds_casadi.verification.measures import final_distance, tracking_error
 
 DISPLACED_AT = 1.5  # s, as in Fig. 7(b)
 MOVE = (2.0, 4.0)  # s: the steadily moving target's start and stop

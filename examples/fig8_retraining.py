@@ -17,9 +17,9 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from seds_casadi import SEDS, Demos, load_lasa, protocol_p1
-from seds_casadi.metrics import eq23
-from seds_casadi.plotting import plot_streamlines
-from seds_casadi.simulate import rollout
+from seds_casadi.app.plotting import plot_streamlines
+from seds_casadi.simulate.rollout import rollout
+from seds_casadi.verification.measures import eq23
 
 K = 5
 N_OLD = 4

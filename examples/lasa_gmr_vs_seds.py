@@ -13,9 +13,9 @@ from pathlib import Path
 from matplotlib.figure import Figure
 
 from seds_casadi import SEDS, load_lasa, protocol_p1
-from seds_casadi.init import fit_em
-from seds_casadi.plotting import extent_of, plot_streamlines, plot_vdot_sign
-from seds_casadi.verify import verify
+from seds_casadi.app.plotting import extent_of, plot_streamlines, plot_vdot_sign
+from seds_casadi.fit.initial import fit_em
+from seds_casadi.verification.verify import verify
 
 
 def main(shape: str, out_dir: Path) -> int:

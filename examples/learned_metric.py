@@ -14,9 +14,9 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from seds_casadi import SEDS, load_lasa, protocol_p1
-from seds_casadi.metrics import eq23
-from seds_casadi.plotting import extent_of, plot_lyapunov_levels, plot_streamlines
-from seds_casadi.stability import fraction_away, lyapunov_rate
+from seds_casadi.app.plotting import extent_of, plot_lyapunov_levels, plot_streamlines
+from seds_casadi.model.lyapunov import fraction_away, lyapunov_rate
+from seds_casadi.verification.measures import eq23
 
 
 def main(shape: str, out_dir: Path) -> int:
@@ -29,19 +29,19 @@ def main(shape: str, out_dir: Path) -> int:
         est = SEDS(n_components=6, lyapunov=lyapunov).fit(demos)
         model, report = est.model_, est.verification_
         e = eq23(demos.Xd, est.predict(demos.X))
-        away = fraction_away(E, demos.Xd, model.lyapunov)
+        away = fraction_away(E, demos.Xd, model.metric)
         print(f"{lyapunov}: {report.statement}; eq. 23 = {e:.3f}; {100 * away:.1f}% of samples away")
         ext = extent_of(report, "box")
         ax = axes[0, col]
         plot_streamlines(ax, model, ext, demos=demos, attractor=demos.target)
-        plot_lyapunov_levels(ax, demos.target, ext, model.lyapunov)
-        ax.set_title(f"{shape}, P {'= I' if model.lyapunov is None else 'learned'}: "
+        plot_lyapunov_levels(ax, demos.target, ext, model.metric)
+        ax.set_title(f"{shape}, P {'= I' if model.metric_is_identity else 'learned'}: "
                      f"{report.verdict}, eq. 23 = {e:.3f}", fontsize=9)
         ax = axes[1, col]
-        moving_away = lyapunov_rate(E, demos.Xd, model.lyapunov) > 0
+        moving_away = lyapunov_rate(E, demos.Xd, model.metric) > 0
         ax.plot(demos.X[~moving_away, 0], demos.X[~moving_away, 1], ".", color="0.6", ms=3)
         ax.plot(demos.X[moving_away, 0], demos.X[moving_away, 1], ".", color="tab:red", ms=4)
-        plot_lyapunov_levels(ax, demos.target, ext, model.lyapunov)
+        plot_lyapunov_levels(ax, demos.target, ext, model.metric)
         ax.set_xlim(ext[0], ext[1])
         ax.set_ylim(ext[2], ext[3])
         ax.set_aspect("equal", adjustable="box")

@@ -3,7 +3,7 @@
 Usage: python examples/push_recovery.py [OUT_DIR]   (default examples/out/)
 
 SEDS-Likelihood (K = 3) learns a 3-D motion from 4 synthetic demos (a curling approach in
-the first two coordinates, a decay in the third; ``seds_casadi.synthetic``).  Rollouts from
+the first two coordinates, a decay in the third; ``seds_casadi.data.synthetic``).  Rollouts from
 the demos' starts are pushed at t = 1 s and t = 2.5 s (state jumps) under a velocity limit;
 the figure shows them on 3-D axes, in the three pairwise projections and as the distance to
 the target over time.  Convergence is judged after the last push.
@@ -15,9 +15,9 @@ from pathlib import Path
 import numpy as np
 
 from seds_casadi import SEDS
-from seds_casadi.plotting import figure_rollouts
-from seds_casadi.simulate import rollout
-from seds_casadi.synthetic import synthetic_nonlinear
+from seds_casadi.app.plotting import figure_rollouts
+from seds_casadi.data.synthetic import synthetic_nonlinear
+from seds_casadi.simulate.rollout import rollout
 
 STARTS = np.array([[3.0, 1.0, 2.0], [2.5, -2.0, 1.5], [-1.0, 3.0, 2.5], [-3.0, -1.0, 1.0]])
 PUSHES = [(1.0, [1.5, -1.0, 1.0]), (2.5, [-1.0, 1.5, -0.5])]

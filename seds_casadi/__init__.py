@@ -1,7 +1,6 @@
 """seds_casadi: globally stable dynamical systems from demonstrations (SEDS) with CasADi."""
 
-from .data import Demo, Demos, load_csv, load_lasa, load_npz, preprocess, protocol_p1
-from .exceptions import (
+from .core.exceptions import (
     DataWarning,
     InputError,
     ModelFileError,
@@ -11,17 +10,16 @@ from .exceptions import (
     SEDSError,
     SolverError,
 )
-from .model import GMM
-
-# ``seds_casadi.verify`` is always the function: importing the function here binds the
-# name once, after the submodule import (which would otherwise leave the module there).
-# The module stays reachable as ``from seds_casadi.verify import ...``.
-from .verify import verify
-
-__version__ = "0.1.0"
+from .core.versions import VERSION as __version__
+from .data.demos import Demo, Demos
+from .data.files import load_csv, load_npz
+from .data.lasa import load_lasa, protocol_p1
+from .data.preprocess import preprocess
+from .model.gmm import GMM
+from .verification.verify import verify
 
 # casadi loads only when the estimator is first used
-_LAZY = {"SEDS": ("estimator", "SEDS")}
+_LAZY = {"SEDS": ("fit.estimator", "SEDS")}
 
 
 def __getattr__(name):
@@ -52,4 +50,5 @@ __all__ = [
     "preprocess",
     "protocol_p1",
     "verify",
+    "__version__",
 ]

@@ -92,6 +92,7 @@ def test_push_recovery_example(tmp_path):
     assert lines["converged after the pushes"] == "4 of 4"
     assert (tmp_path / "push_recovery_3d.png").stat().st_size > 10_000
 
+
 LOOP_DTW_BOUND = 0.01  # m per point: the second-order rollouts measured 1.5 mm, first order 30 mm
 
 
@@ -108,6 +109,8 @@ def test_fig14_second_order_loop_example(tmp_path):
     assert "loops = 5/5" in second and dtw("second order") < LOOP_DTW_BOUND
     assert first.startswith("certified") and "n_dims = 2" in first
     assert "loops = 0/5" in first and dtw("first order") > LOOP_DTW_BOUND
+
+
     assert (tmp_path / "fig14_second_order_loop.png").stat().st_size > 10_000
 @pytest.mark.slow
 def test_fig3_gmr_gpr_seds_example(tmp_path):

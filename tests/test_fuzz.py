@@ -17,11 +17,11 @@ from pathlib import Path
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from seds_casadi.cli import main
-from seds_casadi.exceptions import ProblemFileError
-from seds_casadi.model import GMM
-from seds_casadi.problem_file import SCHEMA, load_problem_data, parse_problem
-from seds_casadi.zoo import counterexample
+from seds_casadi.app.cli import main
+from seds_casadi.core.exceptions import ProblemFileError
+from seds_casadi.io.problem_file import SCHEMA, load_problem_data, parse_problem
+from seds_casadi.model.gmm import GMM
+from seds_casadi.model.zoo import counterexample
 
 FUZZ = settings(max_examples=25, deadline=None)
 

@@ -1,0 +1,237 @@
+"""Output paths: checked before any work, written through a staging path beside them, moved in whole.
+
+Every command that writes a folder writes it through :class:`RunFolder`; ``import``, which
+writes one model file, through :class:`OutputFile`.
+
+
+- An existing file, an empty path or an existing non-empty folder is refused up front.
+- ``force=True`` replaces an existing folder only if it is a run folder of this tool (it
+  holds one of the marker files, e.g. ``solve.json`` or ``verify.json``); the old folder is
+  moved aside and deleted only after the new one is in place, so old and new files never mix.
+- On bad input or an interrupt the staging folder is removed: nothing is written.  On an
+  internal error (a bug) it is kept, with the traceback in ``error.log``.
+"""
+
+from __future__ import annotations
+
+import os
+import secrets
+import shutil
+from pathlib import Path
+
+from ..core.exceptions import InputError, SEDSError
+from .errors import write_error_log
+
+RUN_MARKERS = ("solve.json", "verify.json")
+"""Files that mark a folder as a run folder of seds-casadi."""
+
+
+def check_out(out, force: bool = False, markers=RUN_MARKERS) -> Path:
+    """Validate an output folder before any work; return it as an absolute path.
+
+    Parameters
+    ----------
+    out : str or Path
+        The folder.
+    force : bool
+        Allow replacing a folder this tool wrote.
+    markers : tuple of str
+        The files that mark such a folder.
+
+    Raises
+    ------
+    InputError
+        Empty path, an existing file, or an existing non-empty folder that may not be replaced.
+    """
+    if out is None or (isinstance(out, str) and not out.strip()):
+        raise InputError(f"output folder: expected a folder path, got {out!r}")
+    path = Path(os.path.abspath(out))
+    shown = Path(out)
+    if path.is_symlink() or path.exists():
+        if not path.is_dir():
+            raise InputError(f"output folder {shown}: expected a folder, got an existing file")
+        try:
+            empty = not any(path.iterdir())
+        except OSError as exc:
+            raise InputError(f"output folder {shown}: cannot list it ({exc.strerror})") from None
+        if not empty and not force:
+            raise InputError(f"output folder {shown}: exists and is not empty; --force replaces "
+                             "a run folder of seds-casadi")
+        if not empty and not any((path / name).is_file() for name in markers):
+            raise InputError(f"output folder {shown}: not a seds-casadi run folder (it holds no "
+                             f"{' or '.join(markers)}), so --force does not replace it")
+    return path
+
+
+class RunFolder:
+    """Context manager: ``with RunFolder(out) as run:`` write into ``run.path``; moved to ``out`` on success.
+
+    Parameters
+    ----------
+    out : str or Path
+        The final folder.
+    force : bool
+        Replace an existing run folder (see the module docstring).
+    markers : tuple of str
+        File names that mark a folder this tool may replace.
+    """
+
+    def __init__(self, out, force: bool = False, markers=RUN_MARKERS):
+        self.out = check_out(out, force, markers)
+        self.shown = Path(out)
+        self.force, self.markers = force, markers
+        self.path: Path | None = None
+        self._created: list[Path] = []
+
+    def __enter__(self) -> RunFolder:
+        parent = self.out.parent
+        self._created = [p for p in (parent, *parent.parents) if not p.exists()]
+        try:
+            parent.mkdir(parents=True, exist_ok=True)
+            self.path = self._new_stage()
+        except OSError as exc:
+            self._remove_created()
+            raise InputError(f"output folder {self.shown}: cannot create it ({exc.strerror})") from None
+        return self
+
+    def _new_stage(self) -> Path:
+        while True:  # mkdir, not mkdtemp: the folder keeps the user's default permissions
+            stage = self.out.parent / f".{self.out.name}-{secrets.token_hex(4)}"
+            try:
+                stage.mkdir()
+                return stage
+            except FileExistsError:
+                continue
+
+    def __exit__(self, exc_type, exc, tb) -> bool:
+        if exc is None:
+            self._commit()
+        elif isinstance(exc, (SEDSError, KeyboardInterrupt)):
+            shutil.rmtree(self.path, ignore_errors=True)
+            self._remove_created()
+        else:  # a bug: keep what was staged, with the traceback beside it
+            try:
+                write_error_log(self.path, exc)
+            except OSError:
+                pass  # the caller reports the error without a log path
+        return False
+
+    def _commit(self) -> None:
+        try:
+            check_out(self.out, self.force, self.markers)  # unchanged since the start?
+        except InputError:
+            shutil.rmtree(self.path, ignore_errors=True)
+            raise
+        old = None
+        if self.out.is_dir():
+            if any(self.out.iterdir()):
+                old = self._new_stage()
+                self.out.replace(old)  # rename onto the empty placeholder
+            else:
+                self.out.rmdir()
+        self.path.replace(self.out)
+        self.path = self.out
+        if old is not None:
+            shutil.rmtree(old, ignore_errors=True)
+
+    def _remove_created(self) -> None:
+        _remove_empty(self._created)
+
+
+MODEL_FILE_MARKER = '"format": "seds-casadi/model@'
+"""What marks a file as a model file of seds-casadi (the ones ``--force`` may replace)."""
+
+
+def check_out_file(out, force: bool = False) -> Path:
+    """Validate an output file path before any work; return it as an absolute path.
+
+    Parameters
+    ----------
+    out : str or Path
+        The file.
+    force : bool
+        Allow replacing a model file of seds-casadi.
+
+    Raises
+    ------
+    InputError
+        Empty path, an existing folder, or an existing file that may not be replaced (without
+        ``force``, or not a model file of seds-casadi).
+    """
+    if out is None or (isinstance(out, str) and not out.strip()):
+        raise InputError(f"output file: expected a file path, got {out!r}")
+    path, shown = Path(os.path.abspath(out)), Path(out)
+    if path.is_dir():
+        raise InputError(f"output file {shown}: expected a file, got an existing folder")
+    if path.exists():
+        if not force:
+            raise InputError(f"output file {shown}: exists; --force replaces a model file of "
+                             "seds-casadi")
+        if not _is_model_file(path):
+            raise InputError(f"output file {shown}: not a seds-casadi model file, so --force does "
+                             "not replace it")
+    return path
+
+
+def _is_model_file(path: Path) -> bool:
+    try:
+        with open(path, "rb") as fh:
+            head = fh.read(4096).decode("utf-8", "replace")
+    except OSError:
+        return False
+    return MODEL_FILE_MARKER in head
+
+
+class OutputFile:
+    """Context manager for one output file: ``with OutputFile(out) as target:`` write
+    ``target.path`` (a staging name beside ``out``); it is renamed onto ``out`` on success and
+    removed on any error.
+
+    Parameters
+    ----------
+    out : str or Path
+        The file to write.
+    force : bool
+        Replace an existing model file of seds-casadi.
+    """
+
+    def __init__(self, out, force: bool = False):
+        self.out = check_out_file(out, force)
+        self.shown = Path(out)
+        self.force = force
+        self.path: Path | None = None
+        self._created: list[Path] = []
+
+    def __enter__(self) -> OutputFile:
+        parent = self.out.parent
+        self._created = [p for p in (parent, *parent.parents) if not p.exists()]
+        try:
+            parent.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            _remove_empty(self._created)
+            raise InputError(f"output file {self.shown}: cannot create its folder "
+                             f"({exc.strerror})") from None
+        self.path = parent / f".{self.out.name}-{secrets.token_hex(4)}.part"
+        return self
+
+    def __exit__(self, exc_type, exc, tb) -> bool:
+        if exc is None:
+            try:
+                check_out_file(self.out, self.force)  # unchanged since the start?
+            except InputError:
+                self.path.unlink(missing_ok=True)
+                raise
+            self.path.replace(self.out)
+            self.path = self.out
+            return False
+        self.path.unlink(missing_ok=True)
+        _remove_empty(self._created)
+        return False
+
+
+def _remove_empty(folders: list[Path]) -> None:
+    for folder in folders:  # innermost first; only folders this run made, if empty
+        try:
+            folder.rmdir()
+        except OSError:
+            break

@@ -1,0 +1,11 @@
+"""The ground floor: what every other package may import, and which imports nothing of theirs.
+
+- :mod:`~seds_casadi.core.exceptions`: the exceptions and warnings raised on purpose;
+- :mod:`~seds_casadi.core.checks`: input checks of arrays and integers;
+- :mod:`~seds_casadi.core.params`: the one option validator (declared constraints);
+- :mod:`~seds_casadi.core.status`: the solver status names;
+- :mod:`~seds_casadi.core.fileio`, :mod:`~seds_casadi.core.log`,
+  :mod:`~seds_casadi.core.versions`: atomic files, progress lines, library versions.
+
+May import: the standard library and numpy only.
+"""

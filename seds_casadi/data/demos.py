@@ -1,0 +1,248 @@
+"""Demonstrations: the validated ``Demo`` / ``Demos`` containers, the default target, and the one
+check of pooled samples ``(X, Xd, attractor)`` that every learner and check asks.
+
+Without a target the mean of the demos' last points is used.
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..core.checks import as_array
+from ..core.exceptions import DataWarning, InputError
+
+ENDPOINT_SPREAD_REL = 0.05
+"""Warn when a demo ends farther than this fraction of the data extent from the target."""
+
+
+@dataclass(frozen=True)
+class Demo:
+    """One demonstration.
+
+    Parameters
+    ----------
+    positions : ndarray, shape (n_steps, n_dims)
+    velocities : ndarray, shape (n_steps, n_dims)
+    times : ndarray, shape (n_steps,)
+        Strictly increasing.
+    """
+
+    positions: np.ndarray
+    velocities: np.ndarray
+    times: np.ndarray
+
+    def __post_init__(self):
+        pos = as_array("positions", self.positions, 2, "(n_steps, n_dims)")
+        vel = as_array("velocities", self.velocities, 2, "(n_steps, n_dims)")
+        t = as_array("times", self.times, 1, "(n_steps,)")
+        if vel.shape != pos.shape:
+            raise InputError(f"Expected velocities with shape {pos.shape} like positions, got {vel.shape}")
+        if t.shape != (pos.shape[0],):
+            raise InputError(f"Expected times with shape ({pos.shape[0]},), got {t.shape}")
+        if pos.shape[0] < 2:
+            raise InputError(f"Expected a demo with at least 2 samples, got {pos.shape[0]}")
+        if pos.shape[1] < 1:
+            raise InputError(f"Expected positions with shape (n_steps, n_dims >= 1), got {pos.shape}")
+        if np.any(np.diff(t) <= 0):
+            raise InputError("Expected strictly increasing times in a demo")
+        for name, value in (("positions", pos), ("velocities", vel), ("times", t)):
+            object.__setattr__(self, name, value)
+
+    @classmethod
+    def from_positions(cls, positions, times=None, dt: float = 1.0, smooth_window: int | None = None,
+                       smooth_order: int = 3) -> Demo:
+        """Demo whose velocities are finite differences of the positions.
+
+        Parameters
+        ----------
+        positions : array_like, shape (n_steps, n_dims)
+        times : array_like, shape (n_steps,), optional
+            Defaults to ``dt * arange(n_steps)``.
+        smooth_window : int, optional
+            Savitzky-Golay window (odd, uniform times only); ``None`` uses
+            second-order central differences (``numpy.gradient``).
+        """
+        pos = as_array("positions", positions, 2, "(n_steps, n_dims)")
+        t = dt * np.arange(pos.shape[0]) if times is None else as_array("times", times, 1, "(n_steps,)")
+        if t.shape != (pos.shape[0],):
+            raise InputError(f"Expected times with shape ({pos.shape[0]},), got {t.shape}")
+        if pos.shape[0] < 2:
+            raise InputError(f"Expected a demo with at least 2 samples, got {pos.shape[0]}")
+        if np.any(np.diff(t) <= 0):
+            raise InputError("Expected strictly increasing times in a demo")
+        if smooth_window is None:
+            vel = np.gradient(pos, t, axis=0)
+        else:
+            from scipy.signal import savgol_filter
+
+            steps = np.diff(t)
+            if np.ptp(steps) > 1e-9 * steps.mean():
+                raise InputError("Savitzky-Golay smoothing needs uniformly spaced times")
+            if smooth_window % 2 == 0 or smooth_window <= smooth_order or smooth_window > pos.shape[0]:
+                raise InputError(
+                    f"Expected an odd smooth_window in ({smooth_order}, {pos.shape[0]}], got {smooth_window}"
+                )
+            vel = savgol_filter(pos, smooth_window, smooth_order, deriv=1, delta=steps.mean(), axis=0)
+        return cls(pos, vel, t)
+
+
+@dataclass(frozen=True)
+class Demos:
+    """A set of demonstrations of one motion and its target.
+
+    Parameters
+    ----------
+    demos : list of Demo
+        All with the same ``n_dims``.
+    target : ndarray, shape (n_dims,)
+        The attractor ``xi*``.
+    name : str
+        A label used in reports and model files.
+    meta : dict
+        Provenance: the source, the LASA ``dt``, ``order = 2`` for state demos.
+    """
+
+    demos: tuple
+    target: np.ndarray
+    name: str = "demos"
+    meta: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        demos = tuple(self.demos)
+        if not demos:
+            raise InputError("Expected at least one demo, got none")
+        for i, demo in enumerate(demos):
+            if not isinstance(demo, Demo):
+                raise InputError(f"Expected Demo objects, demo {i} is {type(demo).__name__}")
+        d = demos[0].positions.shape[1]
+        for i, demo in enumerate(demos):
+            if demo.positions.shape[1] != d:
+                raise InputError(
+                    f"Expected every demo with {d} dimensions like demo 0, demo {i} has "
+                    f"{demo.positions.shape[1]}"
+                )
+        target = as_array("target", self.target, 1, f"({d},)")
+        if target.shape != (d,):
+            raise InputError(f"Expected target with shape ({d},), got {target.shape}")
+        object.__setattr__(self, "demos", demos)
+        object.__setattr__(self, "target", target)
+
+    @classmethod
+    def from_positions(cls, positions_list, target=None, name="demos", **kwargs) -> Demos:
+        """Demos from position arrays alone; see :meth:`Demo.from_positions` for ``kwargs``."""
+        demos = [Demo.from_positions(p, **kwargs) for p in positions_list]
+        return cls(tuple(demos), resolve_target(target, demos), name)
+
+    @property
+    def n_dims(self) -> int:
+        return self.target.shape[0]
+
+    @property
+    def n_samples(self) -> int:
+        return sum(demo.positions.shape[0] for demo in self.demos)
+
+    @property
+    def X(self) -> np.ndarray:
+        """Pooled positions, shape (n_samples, n_dims)."""
+        return np.vstack([demo.positions for demo in self.demos])
+
+    @property
+    def Xd(self) -> np.ndarray:
+        """Pooled velocities, shape (n_samples, n_dims)."""
+        return np.vstack([demo.velocities for demo in self.demos])
+
+    def select(self, indices) -> Demos:
+        """The demos at ``indices`` (for train / test splits)."""
+        try:
+            chosen = tuple(self.demos[i] for i in indices)
+        except IndexError:
+            raise InputError(
+                f"Expected demo indices in 0..{len(self.demos) - 1}, got {list(indices)}"
+            ) from None
+        return Demos(chosen, self.target, self.name, dict(self.meta))
+
+
+
+
+# ------------------------------------------------------------------ pooled samples
+def check_samples(X, Xd, attractor=None) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """Pooled positions and velocities as finite float arrays of one shape, and the attractor.
+
+    Parameters
+    ----------
+    X, Xd : array_like, shape (n_samples, n_dims)
+    attractor : array_like, shape (n_dims,), optional
+
+    Returns
+    -------
+    X, Xd : ndarray, shape (n_samples, n_dims)
+    attractor : ndarray, shape (n_dims,), or None when not given
+
+    Raises
+    ------
+    InputError
+        Naming the array, the expected shape and the received one.
+    """
+    X = as_array("X", X, 2, "(n_samples, n_dims)")
+    Xd = as_array("Xd", Xd, 2, f"{X.shape} like X")
+    if Xd.shape != X.shape:
+        raise InputError(f"Expected Xd with shape {X.shape} like X, got {Xd.shape}")
+    if attractor is not None:
+        d = X.shape[1]
+        attractor = as_array("attractor", attractor, 1, f"({d},)")
+        if attractor.shape != (d,):
+            raise InputError(f"Expected attractor with shape ({d},), got {attractor.shape}")
+    return X, Xd, attractor
+
+
+# ---------------------------------------------------------------------- target
+def resolve_target(target, demos: list[Demo]):
+    """The given target, or the mean of the demos' last points (dims checked by Demos)."""
+    if target is not None:
+        return target
+    dims = {demo.positions.shape[1] for demo in demos}
+    if len(dims) != 1:
+        return np.zeros(0)  # Demos() reports the dimension mismatch
+    return np.mean([demo.positions[-1] for demo in demos], axis=0)
+
+
+def _extent(X: np.ndarray) -> float:
+    """Diagonal of the bounding box of the positions ``X`` (n, d)."""
+    return float(np.linalg.norm(np.ptp(X, axis=0)))
+
+
+def warn_far_endpoints(demos: Demos, given: bool, source: str) -> None:
+    """Warn (:class:`DataWarning`) when a demo ends farther than ``ENDPOINT_SPREAD_REL`` of
+    the data extent from the target, saying which target is used and how to set it."""
+    extent = _extent(demos.X)
+    ends = np.array([demo.positions[-1] for demo in demos.demos])
+    dist = np.linalg.norm(ends - demos.target, axis=1)
+    far = np.flatnonzero(dist > ENDPOINT_SPREAD_REL * extent)
+    if extent == 0 or not far.size:
+        return
+    used = "given" if given else "the mean of the demos' end points"
+    warnings.warn(
+        f"{source}: demo(s) {', '.join(map(str, far))} end up to {dist.max() / extent:.2g} of the data "
+        f"extent from the target (more than {ENDPOINT_SPREAD_REL:g}); the target used is "
+        f"{np.array2string(demos.target, precision=4)} ({used}); set it with target = [...] in "
+        "[data] of the problem file", DataWarning, stacklevel=4)
+
+
+def origin_attractor(X: np.ndarray) -> np.ndarray:
+    """The origin as the attractor for pooled positions ``X`` (n, d) when none is given.
+
+    Warns (:class:`DataWarning`) when no sample lies within ``ENDPOINT_SPREAD_REL`` of the
+    data extent from the origin: then the data do not end there.
+    """
+    nearest = float(np.min(np.linalg.norm(X, axis=1)))
+    extent = _extent(X)
+    if extent > 0 and nearest > ENDPOINT_SPREAD_REL * extent:
+        warnings.warn(
+            f"no attractor given, so the origin is used, but the data do not end there: the nearest "
+            f"sample is {nearest / extent:.2g} of the data extent away (more than "
+            f"{ENDPOINT_SPREAD_REL:g}); pass attractor= or a Demos with its target",
+            DataWarning, stacklevel=3)
+    return np.zeros(X.shape[1])

@@ -1,0 +1,150 @@
+"""What a SEDS fit is asked to do, held and validated once: :class:`FitConfig`.
+
+The estimator (:class:`~seds_casadi.fit.estimator.SEDS`), the problem file
+(:mod:`seds_casadi.io.problem_file`) and the command line all build one ``FitConfig`` and pass
+it down; its options are declared in :data:`CONSTRAINTS` (as scikit-learn's
+``_parameter_constraints``) and checked by :func:`seds_casadi.core.params.check`.
+
+>>> FitConfig(n_components=3, objective="mse").objective
+'mse'
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+from ..core.exceptions import InputError
+from ..core.params import (
+    Integer,
+    IntegerRange,
+    Nothing,
+    Options,
+    Real,
+    SquareMatrix,
+    Table,
+    check,
+)
+from ..model.encodings import ENCODING_CHOICES
+from ..model.gmm import ORDER_RULE
+from ..nlp.layout import OBJECTIVES
+from ..nlp.objectives import check_density_weight
+from ..nlp.problem import DEFAULT_MARGIN
+from ..nlp.solvers import SOLVERS
+from .initial import DEFAULT_REG_COVAR, INITIAL_GUESSES
+
+SEED_MAX = 2**32 - 1
+"""numpy's and scikit-learn's ``random_state`` range: start ``s`` uses seed ``seed + s``."""
+LYAPUNOV_CHOICES = ("identity", "learned")
+"""The metric ``P`` of ``V``: the paper's ``I``, or learned from the data with the model (or a
+given matrix)."""
+LYAPUNOV_SOLVES = ("joint", "two-stage")
+"""How a learned ``P`` is solved for: jointly with the model (bilinear minors, degree ``2j``),
+or fixed at its start, which makes condition (b) linear in ``A_k`` (as LPV-DS does)."""
+
+CONSTRAINTS = {
+    "n_components": (Integer(1), Nothing()),
+    "k_range": (IntegerRange(1), Nothing()),
+    "objective": Options(OBJECTIVES),
+    "n_starts": Integer(1),
+    "seed": Integer(0, SEED_MAX),
+    "margin": Real(0),
+    "encoding": Options(ENCODING_CHOICES),
+    "lyapunov": (Options(LYAPUNOV_CHOICES), SquareMatrix()),
+    "lyapunov_solve": Options(LYAPUNOV_SOLVES),
+    "solver": Options(SOLVERS),
+    "solver_options": (Table(), Nothing()),
+    "reg_covar": Real(0),
+    "initial_guess": Options(INITIAL_GUESSES),
+    "density_weight": (Real(0), Nothing()),
+    "n_jobs": Integer(1),
+    "order": ORDER_RULE,
+}
+"""Each option of :class:`FitConfig` and what it accepts."""
+
+
+@dataclass(frozen=True)
+class FitConfig:
+    """The options of one SEDS fit, validated when made.
+
+    Parameters
+    ----------
+    n_components : int, optional
+        A fixed ``K``; or ``None`` with ``k_range`` (``K`` chosen, eq. 22), or with a warm start
+        (the initial model's ``K``).
+    k_range : tuple (k_min, k_max), optional
+        Inclusive range of ``K`` for the choice.
+    objective : {"likelihood", "mse", "direction"}
+    n_starts : int
+        EM seeds ``seed, seed + 1, ...``; the best certified solve is kept.
+    seed : int
+        The first EM seed.
+    margin : float
+        ``Vdot <= -margin V`` per component, in 1/time of the data (user units).
+    encoding : {"auto", "minors", "cholesky"}
+        The stability encoding (:mod:`seds_casadi.model.encodings`).
+    lyapunov : {"identity", "learned"} or array_like, shape (n_dims, n_dims)
+        The metric ``P`` of ``V``: the paper's identity, learned with the model, or given.
+    lyapunov_solve : {"joint", "two-stage"}
+        For ``"learned"``: ``P`` learned with the model, or fixed from the data first.
+    solver : {"ipopt", "ipopt-lbfgs", "sqp"}
+    solver_options : dict, optional
+        The solver's own options, merged over the defaults.
+    reg_covar : float
+        EM's covariance floor, relative to the data variance.
+    initial_guess : {"regression", "algorithm1"}
+        How each EM fit becomes a feasible start (:data:`~seds_casadi.fit.initial.INITIAL_GUESSES`).
+    density_weight : float, optional
+        MSE only: the density term's weight (None: the default; 0: eq. 21 alone).
+    n_jobs : int
+        Worker processes for the K sweep or the starts.
+    order : {1, 2}
+        The motion order; 2 learns on the ``[x; v]`` states (:mod:`seds_casadi.fit.second_order`).
+
+    Raises
+    ------
+    InputError
+        Naming the option, what it accepts and what it got.
+    """
+
+    n_components: int | None = None
+    k_range: tuple | None = None
+    objective: str = "likelihood"
+    n_starts: int = 1
+    seed: int = 0
+    margin: float = DEFAULT_MARGIN
+    encoding: str = "auto"
+    lyapunov: object = "identity"
+    lyapunov_solve: str = "joint"
+    solver: str = "ipopt"
+    solver_options: dict | None = None
+    reg_covar: float = DEFAULT_REG_COVAR
+    initial_guess: str = "regression"
+    density_weight: float | None = None
+    n_jobs: int = 1
+    order: int = 1
+
+    def __post_init__(self):
+        for name, rule in CONSTRAINTS.items():
+            check(name, getattr(self, name), rule)
+        if self.seed + self.n_starts - 1 > SEED_MAX:
+            raise InputError(f"Expected seed + n_starts - 1 <= {SEED_MAX} (2**32 - 1; start s uses "
+                             f"seed + s), got seed {self.seed} with n_starts {self.n_starts}")
+        if self.density_weight is not None:
+            check_density_weight(self.objective, self.density_weight)
+        if self.k_range is not None:
+            object.__setattr__(self, "k_range", (int(self.k_range[0]), int(self.k_range[1])))
+        for name in ("margin", "reg_covar"):
+            object.__setattr__(self, name, float(getattr(self, name)))
+
+    def replace(self, **changes) -> FitConfig:
+        """A copy with ``changes`` (validated again)."""
+        return dataclasses.replace(self, **changes)
+
+    def to_dict(self) -> dict:
+        """The options as JSON-ready values (a matrix ``lyapunov`` as nested lists)."""
+        out = dataclasses.asdict(self)
+        if not isinstance(self.lyapunov, str):
+            out["lyapunov"] = [[float(x) for x in row] for row in self.lyapunov]
+        return out
+

@@ -1,0 +1,253 @@
+"""``SEDS``: a scikit-learn style estimator of globally stable dynamical systems.
+
+>>> from seds_casadi.fit.estimator import SEDS
+>>> SEDS(n_components=3).get_params()["objective"]
+'likelihood'
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import inspect
+
+import numpy as np
+
+from ..core.exceptions import InputError, NotCertifiedError, NotFittedError
+from ..core.log import progress, quiet
+from ..core.params import Boolean, Integer, IntegerRange, Options, validate
+from ..data.demos import Demos, check_samples, origin_attractor
+from ..data.states import state_inputs
+from ..nlp.problem import DEFAULT_MARGIN
+from ..verification.verify import verify
+from .config import SEED_MAX, FitConfig
+from .initial import DEFAULT_REG_COVAR
+from .learn import learn
+
+
+class SEDS:
+    """Stable Estimator of Dynamical Systems (paper Sections IV-V).
+
+    Parameters
+    ----------
+    n_components : int or "bic"
+        ``K``; ``"bic"`` chooses it over ``k_range`` (eq. 22).
+    objective : {"likelihood", "mse", "direction"}
+    k_range : tuple of int
+        Inclusive ``(k_min, k_max)`` for ``n_components="bic"``.
+    n_starts : int
+        EM seeds tried; the best certified result is kept.
+    margin : float
+        Required ``Vdot <= -margin V`` per component, in 1/time of the data
+        (``-lambda_max(A_k + A_k^T)`` for ``P = I``).
+    encoding : {"auto", "minors", "cholesky"}
+        Stability constraint encoding (docs/theory.md); ``"auto"``: Cholesky
+        (:func:`~seds_casadi.model.encodings.resolve_encoding`); ``"minors"`` is the paper's.
+    lyapunov : {"identity", "learned"} or array_like, shape (n_dims, n_dims)
+        The metric ``P`` of ``V = (xi - xi*)^T P (xi - xi*)``: the paper's identity, learned
+        from the data with the model, or a given symmetric positive definite matrix.
+    lyapunov_solve : {"joint", "two-stage"}
+        For ``"learned"``: ``P`` learned jointly with the model, or fixed from the data first.
+    solver : {"ipopt", "ipopt-lbfgs", "sqp"}
+    solver_options : dict, optional
+        Passed to the solver plugin.
+    random_state : int
+        First EM seed.
+    require_certified : bool
+        Raise :class:`~seds_casadi.core.exceptions.NotCertifiedError` if verification refuses the model.
+    verbose : bool
+        Progress lines on stderr.
+    n_jobs : int
+        Worker processes for the K sweep or the starts (default 1: serial); results equal
+        the serial ones.
+    warm_start : bool
+        scikit-learn's convention: when True and the estimator is fitted, the next ``fit``
+        starts from ``model_`` (one solve at its ``K``; ``n_components``, ``k_range``,
+        ``n_starts`` and ``random_state`` are then not used).  Pass every demo, old and new:
+        the model holds no data and is only the starting point.  What the start needed is in
+        ``solve_result_.info["warm_start"]``.
+    initial_guess : {"regression", "algorithm1"}
+        How each EM fit becomes a feasible start: a constrained regression of each ``A_k``
+        (default), or the paper's Algorithm 1 (:data:`~seds_casadi.fit.initial.INITIAL_GUESSES`).
+    order : {1, 2}
+        Motion order.  2 learns a second-order SEDS (paper Section V.C): the state is
+        ``[x; v]``, the data ``[v; a]``, the target ``[x*; 0]``, learned as a ``2 d``
+        dimensional SEDS in per-block scaled units (:mod:`seds_casadi.data.states`);
+        ``fit`` then takes position demos, state demos or pooled states, and ``predict``
+        states ``(n, 2 d)``.  A matrix ``lyapunov`` is in user units.
+    density_weight : float, optional
+        ``objective="mse"`` only: weight of the density term that gives eq. 21 a minimum
+        (None: :data:`~seds_casadi.nlp.problem.DEFAULT_DENSITY_WEIGHT`; 0: eq. 21 alone).
+    reg_covar : float
+        EM's covariance floor, relative to the data variance.
+
+    Attributes
+    ----------
+    model_ : GMM
+    solve_result_ : SolveResult
+    fit_outcome_ : FitOutcome
+        Starts, BIC curve, build times.
+    verification_ : VerificationReport
+    n_components_ : int
+    """
+
+    def __init__(self, n_components=6, objective: str = "likelihood", *, k_range=(1, 10),
+                 n_starts: int = 1, margin: float = DEFAULT_MARGIN, encoding: str = "auto",
+                 lyapunov="identity", lyapunov_solve: str = "joint",
+                 solver: str = "ipopt", solver_options: dict | None = None, random_state: int = 0,
+                 reg_covar: float = DEFAULT_REG_COVAR, require_certified: bool = True,
+                 verbose: bool = False, n_jobs: int = 1, warm_start: bool = False,
+                 initial_guess: str = "regression", order: int = 1,
+                 density_weight: float | None = None):
+        self.n_components = n_components
+        self.objective = objective
+        self.k_range = k_range
+        self.n_starts = n_starts
+        self.margin = margin
+        self.encoding = encoding
+        self.lyapunov = lyapunov
+        self.lyapunov_solve = lyapunov_solve
+        self.solver = solver
+        self.solver_options = solver_options
+        self.random_state = random_state
+        self.reg_covar = reg_covar
+        self.require_certified = require_certified
+        self.verbose = verbose
+        self.n_jobs = n_jobs
+        self.warm_start = warm_start
+        self.initial_guess = initial_guess
+        self.order = order
+        self.density_weight = density_weight
+
+    # scikit-learn's parameter protocol, without depending on BaseEstimator
+    @classmethod
+    def _param_names(cls) -> list[str]:
+        return [p for p in inspect.signature(cls.__init__).parameters if p != "self"]
+
+    def get_params(self, deep: bool = True) -> dict:
+        """Get params.
+
+        Parameters
+        ----------
+        deep : bool
+            scikit-learn's flag; this estimator holds no sub-estimators.
+        """
+        return {name: getattr(self, name) for name in self._param_names()}
+
+    def set_params(self, **params) -> SEDS:
+        for name, value in params.items():
+            if name not in self._param_names():
+                raise InputError(f"Unknown parameter {name!r} for SEDS; expected one of "
+                                 f"{', '.join(self._param_names())}")
+            setattr(self, name, value)
+        return self
+
+    def __repr__(self) -> str:
+        defaults = {p.name: p.default for p in inspect.signature(type(self).__init__).parameters.values()}
+        changed = [f"{k}={v!r}" for k, v in self.get_params().items() if _differs(defaults.get(k), v)]
+        return f"SEDS({', '.join(changed)})"
+
+    def _check_params(self) -> FitConfig:
+        """Validate every constructor parameter and return the fit's :class:`FitConfig`; each
+        problem is one :class:`InputError`."""
+        validate(self.get_params(), _ESTIMATOR_CONSTRAINTS)
+        if self.order == 2 and self.warm_start:
+            raise InputError("Expected warm_start=False with order=2: a warm start from a "
+                             "second-order model is not supported")
+        bic = self.n_components == "bic"
+        return FitConfig(
+            n_components=None if bic else int(self.n_components),
+            k_range=tuple(self.k_range) if bic else None, objective=self.objective,
+            n_starts=self.n_starts, seed=self.random_state, margin=self.margin,
+            encoding=self.encoding, lyapunov=self.lyapunov, lyapunov_solve=self.lyapunov_solve,
+            solver=self.solver, solver_options=self.solver_options, reg_covar=self.reg_covar,
+            initial_guess=self.initial_guess, density_weight=self.density_weight,
+            n_jobs=self.n_jobs, order=self.order)
+
+    def fit(self, X, Xd=None, attractor=None) -> SEDS:
+        """Learn the model.
+
+        Parameters
+        ----------
+        X : Demos or array_like, shape (n_samples, n_dims)
+            Demonstrations, or pooled positions.
+        Xd : array_like, shape (n_samples, n_dims), optional
+            Pooled velocities (required unless ``X`` is a ``Demos``).
+        attractor : array_like, shape (n_dims,), optional
+            The target; defaults to ``Demos.target`` or the origin, with a
+            :class:`~seds_casadi.core.exceptions.DataWarning` when the data do not end there.
+
+        Returns
+        -------
+        self
+        """
+        config = self._check_params()
+        X, Xd, attractor, demos = _fit_inputs(X, Xd, attractor, self.order)
+        init_model = getattr(self, "model_", None) if self.warm_start else None
+        outcome = learn(X, Xd, attractor, config, log=progress if self.verbose else quiet,
+                        init_model=init_model)
+        report = verify(outcome.result.model, demos, margin=self.margin)
+        if self.require_certified and not report.certified:
+            raise NotCertifiedError(f"verification refused the learned model: {report.statement}")
+        self.fit_outcome_ = outcome
+        self.solve_result_ = outcome.result
+        self.verification_ = report
+        self.n_components_ = outcome.n_components
+        self.model_ = dataclasses.replace(
+            outcome.result.model, meta=dict(outcome.result.model.meta, verification=report.statement))
+        return self
+
+    def predict(self, X) -> np.ndarray:
+        """Velocity ``f(xi)`` of the learned model.
+
+        Parameters
+        ----------
+        X : array_like, shape (n_samples, n_dims)
+
+        Returns
+        -------
+        Xd : ndarray, shape (n_samples, n_dims)
+        """
+        if not hasattr(self, "model_"):
+            raise NotFittedError("This SEDS instance is not fitted yet; call fit first")
+        return self.model_.velocity(X)
+
+
+def _differs(default, value) -> bool:
+    """``value != default`` for parameters that may be arrays (a matrix ``lyapunov``)."""
+    try:
+        return bool(default != value)
+    except (TypeError, ValueError):
+        return True
+
+
+_ESTIMATOR_CONSTRAINTS = {
+    "n_components": (Integer(1), Options(("bic",))),
+    "k_range": IntegerRange(1),
+    "random_state": Integer(0, SEED_MAX),
+    "require_certified": Boolean(),
+    "verbose": Boolean(),
+    "warm_start": Boolean(),
+}
+"""The estimator's own options; the fit's are :data:`seds_casadi.fit.config.CONSTRAINTS`."""
+
+
+def _fit_inputs(X, Xd, attractor, order: int):
+    """``(X, Xd, attractor, demos)`` from what ``fit`` was given: demos, or pooled arrays."""
+    demos = X if isinstance(X, Demos) else None
+    if order == 2:
+        X, Xd, attractor, demos = state_inputs(X, Xd, attractor)
+    elif demos is not None:
+        if demos.meta.get("order") == 2:
+            raise InputError("Expected position demos for order=1, got second-order state demos "
+                             "([x; v]); use SEDS(order=2)")
+        if Xd is not None:
+            raise InputError("Expected Xd=None when X is a Demos container")
+        X, Xd = demos.X, demos.Xd
+        attractor = demos.target if attractor is None else attractor
+    if Xd is None:
+        raise InputError("Expected Xd (velocities; [v; a] for order 2) with X, or a Demos "
+                         "container")
+    X, Xd, _ = check_samples(X, Xd)
+    attractor = origin_attractor(X) if attractor is None else attractor
+    X, Xd, attractor = check_samples(X, Xd, attractor)
+    return X, Xd, attractor, demos

@@ -1,0 +1,10 @@
+"""Files in and out: problem files, the original SEDS library's layouts and YAML, generated C,
+CasADi Functions.
+
+- :mod:`~seds_casadi.io.problem_file`: the TOML problem file, its schema and its data;
+- :mod:`~seds_casadi.io.interchange`: ``.mat``, text and YAML models;
+- :mod:`~seds_casadi.io.functions`: a model as a CasADi Function, ``.casadi`` files;
+- :mod:`~seds_casadi.io.codegen`: generated C with plain wrappers for controllers.
+
+May import every package but :mod:`seds_casadi.app`.
+"""

@@ -1,0 +1,213 @@
+"""Objective graphs with structured gradients and exact Hessians of the Lagrangian (CasADi MX).
+
+Each builder returns an :class:`ObjectiveGraph`: the objective and constraints, the gradient
+handed to Ipopt, and the Ipopt form (upper triangle) and full symmetric form (for sqpmethod)
+of ``lam_f * Hess f + Hess (lam_g . g)``; docs/theory.md section 4 derives them.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import casadi as ca
+
+from .jit import compiled
+from .layout import Layout
+from .natural import (
+    feature_functions,
+    gating_feature_functions,
+    gram_scatter,
+    mse_natural_parameters,
+    mse_sample_gradient,
+    mse_sample_loss,
+    mse_sample_weights,
+    mse_scatter,
+    n_features,
+    n_gating_features,
+    natural_parameters,
+    pair_weights,
+)
+from .objectives import sample_derivatives_function
+
+
+def stability_symbols(layout: Layout) -> tuple:
+    """SX symbols ``(margin, vec P)``: the NLP parameters the per-component terms depend on."""
+    return ca.SX.sym("margin"), ca.SX.sym("metric", layout.n_dims ** 2)
+
+
+@dataclass
+class ObjectiveGraph:
+    """What a graph builder hands to :func:`seds_casadi.nlp.problem.build_problem`.
+
+    Attributes
+    ----------
+    f, g : casadi.MX
+        Objective and constraints in ``(theta, p)``.
+    grad_f : casadi.Function or None
+        ``(x, p) -> (f, grad_f)`` from the structure, for Ipopt (None: CasADi's AD).
+    hessians : (casadi.Function, casadi.Function)
+        Upper-triangle (Ipopt) and full (sqpmethod) Hessian of the Lagrangian.
+    gauss_newton : callable or None
+        Builds the Gauss-Newton pair (MSE only).
+    """
+
+    f: ca.MX
+    g: ca.MX
+    grad_f: ca.Function | None
+    hessians: tuple
+    gauss_newton: Callable | None = None
+
+
+def _grad_f_function(theta, p, f, grad) -> ca.Function:
+    return ca.Function("nlp_grad_f", [theta, p], [f, grad], ["x", "p"], ["f", "grad_f_x"])
+
+
+def likelihood_graph(layout: Layout, T: int, theta, p, X, Xd, xs, floor: float, delta: float,
+                     stab_mx: tuple) -> ObjectiveGraph:
+    """Objective, constraints, gradient and a structured exact Hessian of the Lagrangian (MX).
+
+    ``stab_mx`` is ``(margin, vec P)`` taken from ``p``.
+    """
+    K = layout.n_components
+    n_f = n_features(layout.n_dims)
+    th, xs_sx = ca.SX.sym("theta", layout.size), ca.SX.sym("xs", layout.n_dims)
+    mg, pm = stability_symbols(layout)
+    R_sx, g_sx = natural_parameters(th, xs_sx, layout, floor, mg, delta, pm)
+    vec_r = ca.vec(R_sx)
+    ng = g_sx.shape[0]
+    a_sx, lam_sx = ca.SX.sym("a", vec_r.shape[0]), ca.SX.sym("lam_g", ng)
+    inputs = [th, xs_sx, mg, pm]
+    r_fun = ca.Function("natural", inputs, [vec_r, g_sx])
+    j_fun = ca.Function("natural_jac", inputs, [ca.jacobian(vec_r, th)])
+    h2_fun = ca.Function("natural_hess", [*inputs, a_sx, lam_sx],
+                         [ca.hessian(ca.dot(a_sx, vec_r) + ca.dot(lam_sx, g_sx), th)[0]])
+    vjp = ca.Function("natural_vjp", [*inputs, a_sx], [ca.gradient(ca.dot(a_sx, vec_r), th)])
+    feats, moments = (fn.map(fn.name(), "serial", T, [2], []) for fn in feature_functions(layout.n_dims))
+    eta = ca.SX.sym("eta", K)
+    lse = ca.Function("lse", [eta], [ca.logsumexp(eta)]).map("lse", "serial", T, [], [0])
+    soft = ca.Function("softmax", [eta], [ca.exp(eta - ca.logsumexp(eta))]).map(T)
+    pairs = pair_weights(K).map(T)
+    scatter = gram_scatter(2 * layout.n_dims + 1, K)
+
+    psi, psi4 = feats(X, Xd, xs), moments(X, Xd, xs)
+    vr, g_mx = r_fun(theta, xs, *stab_mx)
+    eta_t = ca.reshape(vr, n_f, K).T @ psi  # (K, T)
+    f = -lse(eta_t) / T
+
+    lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", ng)
+    h_t = soft(eta_t)
+    grad_r = -(psi @ h_t.T) / T
+    gram = psi4 @ pairs(h_t).T
+    n = n_f * K
+    h_rr = -ca.reshape(ca.mtimes(scatter, ca.vec(gram)), n, n) / T
+    jac = j_fun(theta, xs, *stab_mx)
+    hess = lam_f * (jac.T @ h_rr @ jac) + h2_fun(theta, xs, *stab_mx, lam_f * ca.vec(grad_r), lam_g)
+    grad = vjp(theta, xs, *stab_mx, ca.vec(grad_r))
+    return ObjectiveGraph(f, g_mx, _grad_f_function(theta, p, f, grad),
+                          _lagrangian_functions(theta, p, lam_f, lam_g, hess))
+
+
+def _lagrangian_functions(theta, p, lam_f, lam_g, hess) -> tuple:
+    names = ["x", "p", "lam_f", "lam_g"]
+    return (ca.Function("nlp_hess_l", [theta, p, lam_f, lam_g], [ca.triu(hess)], names,
+                        ["triu_hess_gamma_x_x"]),
+            ca.Function("nlp_hess_l", [theta, p, lam_f, lam_g], [hess], names,
+                        ["hess_gamma_x_x"]))
+
+
+def _terms_curvature(theta_sx, stab_sx, terms, g) -> ca.Function:
+    """``(theta, margin, metric, a, lam_g) -> d2/dtheta2 [a . terms(theta) + lam_g . g(theta)]``."""
+    lam_sx, a_sx = ca.SX.sym("lam_g", g.shape[0]), ca.SX.sym("a", terms.shape[0])
+    return ca.Function("components_hess", [theta_sx, *stab_sx, a_sx, lam_sx],
+                       [ca.hessian(ca.dot(a_sx, terms) + ca.dot(lam_sx, g), theta_sx)[0]])
+
+
+def mse_graph(layout: Layout, T: int, theta, p, X, Xd, xs, floor: float, delta: float,
+              stab_mx: tuple, density_weight: float) -> ObjectiveGraph:
+    """Objective, constraints, gradient and exact Hessian of the MSE Lagrangian through the natural
+    parameters ``N = [vec S; vec A]`` (:func:`seds_casadi.nlp.natural.mse_natural_parameters`).
+
+    The objective is the mapped :func:`~seds_casadi.nlp.natural.mse_sample_loss` of the logits
+    ``S^T phi``; its gradient ``J_N^T dJ/dN`` comes from
+    :func:`~seds_casadi.nlp.natural.mse_sample_gradient`.  The Hessian is
+    ``H = J_N^T H_NN J_N + d2/dtheta2 [a . N(theta) + lam_g . g(theta)]`` with ``H_NN`` the
+    objective's Hessian in ``N`` from three matrix products over the samples
+    (:func:`~seds_casadi.nlp.natural.mse_scatter`) and ``a = lam_f dJ/dN``.
+
+    Returns
+    -------
+    ObjectiveGraph
+        Its ``gauss_newton`` builds the Hessian pair with the residual's curvature dropped
+        (``J^T J`` plus the density term's exact Hessian).
+    """
+    K, d = layout.n_components, layout.n_dims
+    n_g = n_gating_features(d)
+    n_s, n = n_g * K, n_g * K + d * d * K
+    th, xs_sx = ca.SX.sym("theta", layout.size), ca.SX.sym("xs", d)
+    mg, pm = stability_symbols(layout)
+    N_sx, g_sx = mse_natural_parameters(th, xs_sx, layout, floor, mg, delta, pm)
+    inputs = [th, xs_sx, mg, pm]
+    phi, phi4 = (fn.map(fn.name(), "serial", T, [1], [])(X, xs)
+                 for fn in gating_feature_functions(d))
+    N, g_mx = ca.Function("mse_natural", inputs, [N_sx, g_sx])(theta, xs, *stab_mx)
+    logits = ca.reshape(N[:n_s], n_g, K).T @ phi  # (K, T)
+    loss = mse_sample_loss(layout, density_weight).map("mse_samples", "serial", T, [2, 4], [0])
+    f = loss(X, Xd, xs, logits, N[n_s:]) / T
+    jac = ca.Function("mse_natural_jac", inputs, [ca.jacobian(N_sx, th)])(theta, xs, *stab_mx)
+    a_sx, lam_sx = ca.SX.sym("a", n), ca.SX.sym("lam_g", g_sx.shape[0])
+    curvature = ca.Function("mse_natural_hess", [*inputs, a_sx, lam_sx],
+                            [ca.hessian(ca.dot(a_sx, N_sx) + ca.dot(lam_sx, g_sx), th)[0]])
+    scatter = mse_scatter(d, K)
+    vjp = ca.Function("mse_natural_vjp", [*inputs, a_sx], [ca.gradient(ca.dot(a_sx, N_sx), th)])
+    gradient = compiled(mse_sample_gradient(layout, density_weight)).map(
+        "mse_gradient", "serial", T, [2, 4], [0, 2])
+
+    def in_n(g_s, g_a):  # a gradient in N from the per-sample weights of phi and vec A
+        return ca.vertcat(ca.vec(phi @ g_s.T), g_a) / T
+
+    loss_sum, g_s, g_a = gradient(X, Xd, xs, logits, N[n_s:])
+    grad = vjp(theta, xs, *stab_mx, in_n(g_s, g_a))
+
+    def hessians(gauss_newton: bool) -> tuple:
+        weights = compiled(mse_sample_weights(layout, density_weight, gauss_newton)).map(
+            "mse_weights", "serial", T, [2, 4], [4])
+        c, w_sa, hh, g_s, g_a = weights(X, Xd, xs, logits, N[n_s:])
+        G = ca.vertcat(ca.vec(phi4 @ c.T), ca.vec(phi @ w_sa.T), ca.vec(phi @ hh.T))
+        h_nn = ca.reshape(ca.mtimes(scatter, G), n, n) / T
+        grad_n = in_n(g_s, g_a)
+        lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", g_sx.shape[0])
+        hess = lam_f * (jac.T @ h_nn @ jac) + curvature(theta, xs, *stab_mx, lam_f * grad_n, lam_g)
+        return _lagrangian_functions(theta, p, lam_f, lam_g, hess)
+
+    return ObjectiveGraph(f, g_mx, _grad_f_function(theta, p, loss_sum / T, grad), hessians(False),
+                          lambda: hessians(True))
+
+
+def structured_hessian(layout: Layout, T: int, theta, p, X, Xd, xs, theta_sx, stab_sx, stab_mx,
+                       terms, g, density_weight: float = 0.0):
+    """Exact Hessian of the Lagrangian through the packed terms ``terms(theta)``.
+
+    ``H = Jc^T (sum_t d2l_t/dterms2) Jc / T + d2/dtheta2 [a . terms(theta) + lam_g . g(theta)]``
+    with ``Jc = d terms/dtheta`` and ``a = lam_f sum_t dl_t/dterms / T``.  CasADi's automatic Hessian of the
+    mapped objective costs ~0.5 s per evaluation at T = 700 (MSE on LASA: 140 s a solve);
+    this one needs one mapped per-sample SX Hessian of size ``n_terms``.  The NLP uses it for
+    the direction objective; for MSE (``density_weight`` its density term) it is the form the
+    natural parameters replaced, kept as a reference (benchmarks/bench_jit.py).
+
+    Parameters
+    ----------
+    density_weight : float
+        MSE's density term (0 for the direction objective).
+    """
+    derivs = compiled(sample_derivatives_function(layout, layout.objective, density_weight)).map(
+        "sample_derivatives", "serial", T, [2, 3], [0, 1])
+    jac_fun = ca.Function("components_jac", [theta_sx, *stab_sx], [ca.jacobian(terms, theta_sx)])
+    h2_fun = _terms_curvature(theta_sx, stab_sx, terms, g)
+    terms_mx = ca.Function("components_terms", [theta_sx, *stab_sx], [terms])(theta, *stab_mx)
+    lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", g.shape[0])
+    grad_terms, hess_terms = derivs(X, Xd, xs, terms_mx)
+    jac = jac_fun(theta, *stab_mx)
+    hess = lam_f * (jac.T @ hess_terms @ jac) / T + h2_fun(theta, *stab_mx, lam_f * grad_terms / T,
+                                                           lam_g)
+    return _lagrangian_functions(theta, p, lam_f, lam_g, hess)

@@ -1,0 +1,298 @@
+"""The SEDS NLP: symbolic build once, solve many times.
+
+``build_problem`` writes the NLP for a size and structure ``(K, d, T, objective, encoding)``;
+the data (scaled positions and velocities, attractor) and the scaled margin are NLP
+parameters, so :meth:`SEDSProblem.solver` builds each solver once and it serves every data
+set of that size and every initial guess.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from ..core.checks import check_positive_int
+from ..core.exceptions import InputError
+from ..model.encodings import resolve_encoding
+from .lagrangian import ObjectiveGraph, likelihood_graph, mse_graph, stability_symbols, structured_hessian
+from .layout import OBJECTIVES, P_ROLES, Layout, ParameterVector
+from .objectives import check_density_weight, component_terms, constraint_bounds, sample_function
+from .scaling import Scaling
+from .solvers import SOLVERS, BuiltSolver, build_solver
+
+DEFAULT_MARGIN = 1e-3
+"""Default stability margin ``m`` of ``Vdot <= -m V`` per component in user units (1/time);
+with ``P = I``, ``-lambda_max(A_k + A_k^T)``.
+
+Small on purpose: it only has to keep certificates away from the boundary where
+round-off decides (LASA rates are ~0.1-10 1/s); a larger margin trades accuracy for speed.
+"""
+DEFAULT_DELTA = 1e-8
+"""Floor of the Sylvester minors of ``-(P A + A^T P) - margin P``, scaled units (rate^j)."""
+DEFAULT_COV_FLOOR = 1e-4
+"""Covariance floor added to ``L L^T`` (scaled units, i.e. relative to the data variance).
+
+A standard deviation of 1% of the RMS distance or speed.  With 1e-6 the joint covariances
+of LASA fits reached condition numbers of 1e13 (Angle, CShape, Sine at K = 4..10), which
+makes a model file nearly useless as a density; the likelihood is unbounded without a floor.
+"""
+DEFAULT_DENSITY_WEIGHT = 1e-3
+"""Weight of the MSE objective's density term (scaled units, where both terms are ~1).
+
+Eq. 21 alone often has no minimum inside the parameter space: sharper gating keeps lowering
+it, so the covariances shrink toward the floor and the means drift while the objective falls
+ever more slowly (LASA Sine, K = 6: the smallest covariance eigenvalue went 1.37, 0.86, 0.72,
+0.62 at 250, 500, 1000, 2000 iterations, never "optimal").  A weak density term of the
+positions gives the NLP an attained minimum; 0 is the paper's eq. 21 alone.
+"""
+RATE_BOUND = 1e3
+"""Bound on the entries of ``A_k`` (scaled units, where the data's typical rate is ~1).
+
+Without it the likelihood is unbounded: a component on a few nearly deterministic samples
+drives ``|A_k|`` (hence ``Sigma_xd = A Sigma_x A^T + Sigma_r``) to ~1e6 and the joint
+covariance loses numerical definiteness (measured on LASA Angle, K = 6).
+"""
+LOGIT_BOUND = float(np.log(1e6))
+"""Bound on the prior logits (the last is 0): priors stay within a ratio of 1e6 of each other.
+
+A redundant component otherwise drifts to a prior of ~1e-17, with a logit that never
+converges (500 iterations on two-component fits of linear data).
+"""
+
+
+@dataclass
+class SEDSProblem:
+    """A symbolic SEDS NLP with the data as parameters.
+
+    Parameters
+    ----------
+    eval_fg : casadi.Function
+        ``(theta, p) -> (f, g)``.
+    minor_rows : ndarray of bool
+        The rows of ``g`` that are stability minors.
+    hess_lag, hess_full : casadi.Function, optional
+        The Lagrangian's Hessian, upper triangle (Ipopt) and full (sqpmethod).
+    gauss_newton_builder : callable, optional
+        Builds the Gauss-Newton pair (MSE).
+    grad_f : casadi.Function, optional
+        ``(x, p) -> (f, grad f)`` from the structure.
+
+    Attributes
+    ----------
+    layout : Layout
+        Decision-vector index map.
+    n_samples : int
+    margin : float
+        Stability margin in user units (scaled per data set: ``margin * pos / vel``).
+    delta, cov_floor : float
+        Minor floor and covariance floor (scaled units).
+    density_weight : float
+        Weight of the MSE objective's density term (0 for the other objectives).
+    nlp : dict
+        ``x``, ``p``, ``f``, ``g`` (CasADi MX).
+    lbg, ubg : ndarray
+        Constraint bounds.
+    """
+
+    layout: Layout
+    n_samples: int
+    margin: float
+    delta: float
+    cov_floor: float
+    density_weight: float
+    nlp: dict
+    lbg: np.ndarray
+    ubg: np.ndarray
+    eval_fg: ca.Function
+    minor_rows: np.ndarray
+    hess_lag: ca.Function | None = None  # triu, for Ipopt
+    hess_full: ca.Function | None = None  # symmetric, for sqpmethod
+    gauss_newton_builder: object = None  # builds the (triu, full) Gauss-Newton Hessian, MSE only
+    grad_f: ca.Function | None = None  # (x, p) -> (f, grad f) from the structure, for Ipopt
+    _solvers: dict = field(default_factory=dict, repr=False)
+    _gauss_newton: tuple | None = field(default=None, repr=False)
+
+    @property
+    def gauss_newton(self) -> tuple | None:
+        """``(triu, full)`` Gauss-Newton Lagrangian Hessian (MSE only), built on first use."""
+        if self._gauss_newton is None and self.gauss_newton_builder is not None:
+            self._gauss_newton = self.gauss_newton_builder()
+        return self._gauss_newton
+
+    @property
+    def objective(self) -> str:
+        return self.layout.objective
+
+    @property
+    def encoding(self) -> str:
+        return self.layout.encoding
+
+    @property
+    def p_role(self) -> str:
+        """How ``P`` enters the NLP (:data:`~seds_casadi.nlp.layout.P_ROLES`)."""
+        return self.layout.p_role
+
+    @property
+    def parameter_vector(self) -> ParameterVector:
+        return ParameterVector(self.layout.n_dims, self.n_samples)
+
+    @property
+    def n_variables(self) -> int:
+        """Length of the decision vector."""
+        return self.layout.size
+
+    def scaling(self, X: np.ndarray, Xd: np.ndarray, attractor: np.ndarray) -> Scaling:
+        """The scaling the problem applies to this data set."""
+        return Scaling.from_data(X, Xd, attractor)
+
+    def parameters(self, X: np.ndarray, Xd: np.ndarray, scaling: Scaling,
+                   P: np.ndarray) -> np.ndarray:
+        """NLP parameter vector (:class:`~seds_casadi.nlp.layout.ParameterVector`).
+
+        Parameters
+        ----------
+        X, Xd : ndarray, shape (n_samples, n_dims)
+            User units.
+        P : ndarray, shape (n_dims, n_dims)
+            The ``P`` of a ``"fixed"`` problem (unused by the other roles).
+        """
+        T, d = self.n_samples, self.layout.n_dims
+        if X.shape != (T, d) or Xd.shape != (T, d):
+            raise InputError(
+                f"Expected X and Xd with shape ({T}, {d}) for this problem, got {X.shape} "
+                f"and {Xd.shape}"
+            )
+        Xs, Xds = scaling.data(X, Xd)
+        return self.parameter_vector.assemble(Xs, Xds, np.zeros(d), P,
+                                              self.margin * scaling.rate)
+
+    def bounds(self, theta0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Box bounds on ``theta``: prior logits within LOGIT_BOUND, ``A_k`` entries (or their
+        factors) within RATE_BOUND.
+
+        Widened to contain ``theta0`` so that a feasible initial guess stays feasible.
+        """
+        lbx, ubx = np.full(self.layout.size, -np.inf), np.full(self.layout.size, np.inf)
+        n_logits = self.layout.n_components - 1
+        if n_logits:
+            b = max(LOGIT_BOUND, 1.5 * float(np.abs(theta0[:n_logits]).max()))
+            lbx[:n_logits], ubx[:n_logits] = -b, b
+        d = self.layout.n_dims
+        bound = RATE_BOUND if self.encoding == "minors" else np.sqrt(RATE_BOUND)
+        for k in range(self.layout.n_components):
+            sl = self.layout.component_slices(k)["a"]
+            # cholesky encoding: the d(d+1)/2 factor entries enter A squared
+            n_sq = d * d if self.encoding == "minors" else d * (d + 1) // 2
+            idx = np.arange(sl.start, sl.start + n_sq)
+            b = max(bound, 1.5 * float(np.abs(theta0[idx]).max()))
+            lbx[idx], ubx[idx] = -b, b
+            rest = np.arange(sl.start + n_sq, sl.stop)
+            if rest.size:
+                b = max(RATE_BOUND, 1.5 * float(np.abs(theta0[rest]).max()))
+                lbx[rest], ubx[rest] = -b, b
+        # a joint metric's factor needs no box: its trace is fixed by an equality constraint
+        return lbx, ubx
+
+    def solver(self, solver: str = "ipopt", options: dict | None = None) -> BuiltSolver:
+        """A built solver, cached by ``(solver, options)``.
+
+        Parameters
+        ----------
+        solver : {"ipopt", "ipopt-lbfgs", "sqp"}
+        options : dict, optional
+            The solver's own options (Ipopt options, or sqpmethod options), merged over
+            the defaults; the key ``"expand"`` (bool) is CasADi's MX-to-SX expansion.
+        """
+        if solver not in SOLVERS:
+            raise InputError(f"Expected solver in {SOLVERS}, got {solver!r}")
+        options = dict(options or {})
+        key = (solver, json.dumps(options, sort_keys=True, default=str))
+        if key not in self._solvers:
+            self._solvers[key] = build_solver(self, solver, options)
+        return self._solvers[key]
+
+
+def resolve_density_weight(objective: str, density_weight: float | None) -> float:
+    """The density term's weight: :data:`DEFAULT_DENSITY_WEIGHT` for ``None`` and MSE, 0 for
+    ``None`` and the other objectives; a given value is checked (``>= 0``, MSE only)."""
+    if density_weight is None:
+        return DEFAULT_DENSITY_WEIGHT if objective == "mse" else 0.0
+    return check_density_weight(objective, density_weight)
+
+
+def build_problem(n_components: int, n_dims: int, n_samples: int, objective: str = "likelihood",
+                  margin: float = DEFAULT_MARGIN, encoding: str = "auto",
+                  delta: float = DEFAULT_DELTA, cov_floor: float = DEFAULT_COV_FLOOR,
+                  p_role: str = "identity", density_weight: float | None = None) -> SEDSProblem:
+    """Write the SEDS NLP symbolically.
+
+    Parameters
+    ----------
+    n_components, n_dims, n_samples : int
+        ``K``, ``d`` and ``T``.
+    objective : {"likelihood", "mse", "direction"}
+    margin : float
+        ``Vdot <= -margin V`` required per component, user units (1/time), ``>= 0``.
+    encoding : {"auto", "minors", "cholesky"}
+        ``"minors"``: Sylvester's leading minors of ``-(P A_k + A_k^T P) - margin P`` as
+        explicit constraints ``>= delta``; ``"cholesky"``: ``A_k`` stable by construction
+        (:mod:`seds_casadi.model.lyapunov`).
+    delta : float
+        Minor floor (``> 0``; non-strict minors admit indefinite matrices).
+    cov_floor : float
+        Covariance floor (``> 0``) in scaled units.
+    p_role : {"identity", "fixed", "joint"}
+        How the Lyapunov metric ``P`` enters: the paper's identity, an NLP parameter, or decision
+        variables (``trace P = d``, ``cond P <= METRIC_COND_BOUND``).
+    density_weight : float, optional
+        MSE only: weight of the density term (:data:`DEFAULT_DENSITY_WEIGHT` if None; 0 is
+        eq. 21 alone).  Other objectives take None or 0.
+
+    Returns
+    -------
+    SEDSProblem
+    """
+    K = check_positive_int("n_components", n_components)
+    d = check_positive_int("n_dims", n_dims)
+    T = check_positive_int("n_samples", n_samples)
+    if objective not in OBJECTIVES:
+        raise InputError(f"Expected objective in {OBJECTIVES}, got {objective!r}")
+    encoding = resolve_encoding(encoding, d)
+    for name, value, low_ok in (("margin", margin, True), ("delta", delta, False),
+                                ("cov_floor", cov_floor, False)):
+        if not (np.isfinite(value) and (value >= 0 if low_ok else value > 0)):
+            raise InputError(f"Expected {name} {'>=' if low_ok else '>'} 0, got {value!r}")
+    if p_role not in P_ROLES:
+        raise InputError(f"Expected p_role in {P_ROLES}, got {p_role!r}")
+    density_weight = resolve_density_weight(objective, density_weight)
+    layout = Layout(K, d, objective, encoding, p_role)
+
+    pv = ParameterVector(d, T)
+    theta = ca.MX.sym("theta", layout.size)
+    p = ca.MX.sym("p", pv.size)
+    X, Xd, xs, _, margin_mx = pv.split(p)
+    vec_metric = pv.metric_part(p)[0]
+    stab_mx = (margin_mx, vec_metric)
+    if objective in ("likelihood", "mse"):
+        args = (layout, T, theta, p, X, Xd, xs, cov_floor, delta, stab_mx)
+        graph = (likelihood_graph(*args) if objective == "likelihood"
+                 else mse_graph(*args, density_weight))
+    else:
+        theta_sx, stab_sx = ca.SX.sym("theta", layout.size), stability_symbols(layout)
+        terms, g = component_terms(theta_sx, layout, cov_floor, stab_sx[0], delta, stab_sx[1])
+        comp = ca.Function("components", [theta_sx, *stab_sx], [terms, g],
+                           ["theta", "margin", "metric"], ["terms", "g"])
+        mapped = sample_function(layout, objective).map("samples", "serial", T, [2, 3], [0])
+        terms_mx, g_mx = comp(theta, *stab_mx)
+        graph = ObjectiveGraph(mapped(X, Xd, xs, terms_mx) / T, g_mx, None,
+                               structured_hessian(layout, T, theta, p, X, Xd, xs, theta_sx,
+                                                  stab_sx, stab_mx, terms, g))
+    lbg, ubg, minor_rows = constraint_bounds(layout, delta)
+    f, g_mx = graph.f, graph.g
+    eval_fg = ca.Function("eval_fg", [theta, p], [f, g_mx], ["theta", "p"], ["f", "g"])
+    return SEDSProblem(layout, T, float(margin), float(delta), float(cov_floor), density_weight,
+                       {"x": theta, "p": p, "f": f, "g": g_mx}, lbg, ubg, eval_fg, minor_rows,
+                       *graph.hessians, graph.gauss_newton, graph.grad_f)

@@ -1,0 +1,212 @@
+"""The solvers of a SEDS NLP: Ipopt and sqpmethod with their defaults, the iteration recorder
+that keeps the best feasible iterate, and the built ``nlpsol`` (one per problem and options)."""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import os
+import shutil
+import tempfile
+import time
+import weakref
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from ..core.exceptions import InputError
+
+SOLVERS = ("ipopt", "ipopt-lbfgs", "sqp")
+PROGRESS_INTERVAL_S = 1.0  # a long solve logs one line this often (iteration, objective, violation)
+HESSIANS = ("exact", "gauss-newton")
+"""Solver option ``hessian``: ``"exact"`` (default) or, for MSE, ``"gauss-newton"``: PSD in
+the residual part and no cheaper per iteration (both come from the same natural-parameter
+products), it ends at "acceptable" accuracy on small synthetic problems and reached worse
+local minima on LASA CShape and Sine (docs/theory.md section 5)."""
+
+IPOPT_DEFAULTS = {
+    "tol": 1e-6,
+    "acceptable_tol": 1e-4,
+    "acceptable_iter": 0,  # no early "acceptable" exit: degenerate fits (redundant components)
+    # otherwise stop at 1e-4 with a worse objective than the 1e-6 solution
+    "constr_viol_tol": 1e-10,
+    "max_iter": 3000,  # Ipopt's own default; degenerate LASA optima (priors ~1e-4, components on
+    # the stability boundary) need 529-744 iterations (docs/theory.md section 5)
+    "mu_strategy": "monotone",  # adaptive stalled on LASA CShape (500 iterations)
+    "print_level": 0,
+    "file_print_level": 5,
+    "print_timing_statistics": "yes",
+    "sb": "yes",
+}
+SQP_DEFAULTS = {
+    "qpsol": "qpoases",
+    "qpsol_options": {"printLevel": "none", "error_on_fail": False},
+    "convexify_strategy": "regularize",
+    "max_iter": 200,
+    "tol_pr": 1e-9,
+    "tol_du": 1e-6,
+    "print_header": True,
+    "print_iteration": True,
+    "print_status": True,
+}
+
+
+class IterationRecorder(ca.Callback):
+    """Iteration callback: keeps the best feasible iterate (lowest objective).
+
+    An iterate is feasible when every minor is at least half of ``delta`` above zero
+    (``g >= lbg / 2`` on the rows ``minor_rows``), which already implies condition (b) with
+    the margin; the caller re-checks the returned model in user units.
+    """
+
+    def __init__(self, nx: int, ng: int, np_: int, lbg: np.ndarray, ubg: np.ndarray,
+                 minor_rows: np.ndarray):
+        ca.Callback.__init__(self)
+        self.nx, self.ng, self.np_ = nx, ng, np_
+        self.lbg, self.ubg = lbg, ubg
+        self.threshold = np.where(minor_rows, 0.5 * lbg, -np.inf)
+        self.log = None  # a progress callback, set per solve
+        self.reset()
+        self.construct("iteration_recorder", {})
+
+    def reset(self, log=None) -> None:
+        """Forget the last solve; ``log`` gets a progress line about every second.
+
+        Parameters
+        ----------
+        log : callable, optional
+            Progress lines of the next solve.
+        """
+        self.log = log
+        self._last_line = time.perf_counter()
+        self.interrupted = False
+        self.count = 0
+        self.best_f = np.inf
+        self.best_x: np.ndarray | None = None
+        self.best_iter = -1
+
+    def get_n_in(self):
+        return ca.nlpsol_n_out()
+
+    def get_n_out(self):
+        return 1
+
+    def get_name_in(self, i):
+        return ca.nlpsol_out(i)
+
+    def get_name_out(self, i):
+        return "ret"
+
+    def get_sparsity_in(self, i):
+        name = ca.nlpsol_out(i)
+        sizes = {"x": self.nx, "lam_x": self.nx, "g": self.ng, "lam_g": self.ng,
+                 "f": 1, "lam_p": self.np_}
+        return ca.Sparsity.dense(sizes[name], 1)
+
+    def eval(self, arg):
+        f = float(arg[1])
+        g = np.asarray(arg[2]).ravel()
+        if np.isfinite(f) and f < self.best_f and (g.size == 0 or np.all(g >= self.threshold)):
+            self.best_f = f
+            self.best_x = np.asarray(arg[0]).ravel().copy()
+            self.best_iter = self.count
+        self.count += 1
+        if self.log is not None and time.perf_counter() - self._last_line >= PROGRESS_INTERVAL_S:
+            self._last_line = time.perf_counter()
+            viol = float(np.max(np.maximum(self.lbg - g, g - self.ubg), initial=0.0)) if g.size else 0.0
+            self.log(f"  iteration {self.count}: objective {f:.6g} (scaled units), "
+                     f"constraint violation {max(viol, 0.0):.2e}")
+        return [0]
+
+
+@dataclass
+class BuiltSolver:
+    """An ``nlpsol`` with its recorder and private log file (reused across solves).
+
+    Parameters
+    ----------
+    kind : str
+    function : casadi.Function
+        The ``nlpsol``.
+    recorder : IterationRecorder
+    options : dict
+    build_s : float
+    log_file : str, optional
+        Ipopt's private log.
+    header : str
+        What sqpmethod printed when it was built.
+    n_solves : int
+        Solves run with it.
+    """
+
+    kind: str
+    function: ca.Function
+    recorder: IterationRecorder
+    options: dict
+    build_s: float
+    log_file: str | None
+    header: str = ""
+    n_solves: int = 0
+
+
+def _merge(defaults: dict, options: dict) -> dict:
+    out = dict(defaults)
+    for k, v in options.items():
+        if isinstance(v, dict) and isinstance(out.get(k), dict):
+            out[k] = {**out[k], **v}
+        else:
+            out[k] = v
+    return out
+
+
+def build_solver(problem, kind: str, options: dict) -> BuiltSolver:
+    """An ``nlpsol`` of ``kind`` for a :class:`~seds_casadi.nlp.problem.SEDSProblem`, with the
+    iteration recorder and a private log file; the user's ``options`` merged over the defaults."""
+    options = dict(options)
+    recorder = IterationRecorder(problem.layout.size, problem.lbg.shape[0], problem.nlp["p"].shape[0],
+                                 problem.lbg, problem.ubg, problem.minor_rows)
+    common = dict(_derivative_options(problem, kind, options), iteration_callback=recorder,
+                  expand=bool(options.pop("expand", False)),  # SX expansion costs ~1 s of build
+                  print_time=False)
+    log_file = None
+    if kind.startswith("ipopt"):
+        ip = _merge(IPOPT_DEFAULTS, options)
+        if kind == "ipopt-lbfgs":
+            ip.setdefault("hessian_approximation", "limited-memory")
+        log_file = os.path.join(tempfile.mkdtemp(prefix="seds_ipopt_"), "ipopt.log")
+        ip["output_file"] = log_file
+        opts, plugin = {**common, "ipopt": ip}, "ipopt"
+    else:
+        opts, plugin = {**common, **_merge(SQP_DEFAULTS, options)}, "sqpmethod"
+    t0 = time.perf_counter()
+    banner = io.StringIO()  # sqpmethod / qpOASES print their headers at build time
+    try:
+        with contextlib.redirect_stdout(banner):
+            function = ca.nlpsol("seds_" + kind.replace("-", "_"), plugin, problem.nlp, opts)
+    except RuntimeError as exc:
+        raise InputError(f"Cannot build solver {kind!r} with options {options}: {exc}") from None
+    built = BuiltSolver(kind, function, recorder, opts, time.perf_counter() - t0, log_file,
+                        header=banner.getvalue())
+    if log_file is not None:
+        weakref.finalize(built, shutil.rmtree, os.path.dirname(log_file), True)
+    return built
+
+
+def _derivative_options(problem, kind: str, options: dict) -> dict:
+    """The structured Hessian and gradient the solver is handed (``options`` loses the keys
+    ``structured_hessian`` and ``hessian``, which are this package's, not the solver's)."""
+    # False: CasADi's own AD for the gradient and Hessian (a reference for tests and checks)
+    structured = bool(options.pop("structured_hessian", True))
+    hessian = options.pop("hessian", "exact")
+    if hessian not in HESSIANS or (hessian == "gauss-newton" and problem.gauss_newton is None):
+        raise InputError(f"Expected option hessian in {HESSIANS} ('gauss-newton' for mse only), "
+                         f"got {hessian!r} for objective {problem.objective!r}")
+    pair = problem.gauss_newton if hessian == "gauss-newton" else (problem.hess_lag,
+                                                                    problem.hess_full)
+    out = {}
+    if structured and pair[0] is not None and kind != "ipopt-lbfgs":
+        out["hess_lag"] = pair[0] if kind == "ipopt" else pair[1]
+    if structured and problem.grad_f is not None and kind.startswith("ipopt"):
+        out["grad_f"] = problem.grad_f
+    return out

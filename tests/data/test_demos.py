@@ -1,0 +1,43 @@
+import numpy as np
+import pytest
+
+from seds_casadi.core.exceptions import InputError
+from seds_casadi.data.demos import Demo, Demos
+from seds_casadi.data.lasa import load_lasa
+from seds_casadi.data.preprocess import preprocess
+
+BAD_DEMOS = [
+    (lambda: Demo([[0.0, np.nan], [1.0, 1.0]], [[0.0, 0.0]] * 2, [0.0, 1.0]), "finite"),
+    (lambda: Demo([[0.0, np.inf], [1.0, 1.0]], [[0.0, 0.0]] * 2, [0.0, 1.0]), "finite"),
+    (lambda: Demo([0.0, 1.0], [0.0, 1.0], [0.0, 1.0]), r"positions with shape \(n_steps, n_dims\)"),
+    (lambda: Demo([[0.0], [1.0]], [[0.0], [1.0], [2.0]], [0.0, 1.0]), "velocities with shape"),
+    (lambda: Demo([[0.0], [1.0]], [[0.0], [1.0]], [0.0, 1.0, 2.0]), "times with shape"),
+    (lambda: Demo([[0.0]], [[0.0]], [0.0]), "at least 2 samples"),
+    (lambda: Demo([[0.0], [1.0]], [[0.0], [1.0]], [1.0, 0.0]), "increasing"),
+    (lambda: Demos.from_positions([np.zeros((5, 2)), np.zeros((5, 3))]), "dimensions"),
+    (lambda: Demos.from_positions([np.zeros((5, 2))], target=[0.0]), "target with shape"),
+    (lambda: Demos((), [0.0]), "at least one demo"),
+    (lambda: load_lasa("Angel"), "did you mean 'Angle'"),
+    (lambda: preprocess(load_lasa("Angle"), subsample=0), "subsample >= 1"),
+    (lambda: preprocess(load_lasa("Angle"), trim_speed=1e9), "fewer than 2 samples"),
+]
+
+
+@pytest.mark.parametrize("make, match", BAD_DEMOS)
+def test_bad_demos_raise_clear_errors(make, match):
+    with pytest.raises(InputError, match=match):
+        make()
+
+
+def test_origin_attractor_warns_when_the_data_do_not_end_there():
+    from seds_casadi.core.exceptions import DataWarning
+    from seds_casadi.data.demos import origin_attractor
+
+    X = np.column_stack([np.linspace(1.0, 3.0, 20), np.ones(20)])
+    with pytest.warns(DataWarning, match="no attractor given, so the origin is used"):
+        assert origin_attractor(X).tolist() == [0.0, 0.0]
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", DataWarning)
+        origin_attractor(X - X[-1])  # ends at the origin: no warning

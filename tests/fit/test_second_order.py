@@ -1,0 +1,172 @@
+"""Second-order SEDS (paper Section V.C): state demos, per-block scaling, model files, rollouts."""
+
+import dataclasses
+import json
+
+import numpy as np
+import pytest
+
+from seds_casadi.app.cli import main
+from seds_casadi.core.exceptions import InputError, ProblemFileError
+from seds_casadi.data.demos import Demo, Demos
+from seds_casadi.data.states import positions, state_demos
+from seds_casadi.data.synthetic import synthetic_loop
+from seds_casadi.fit.estimator import SEDS
+from seds_casadi.fit.second_order import BlockScaling
+from seds_casadi.io.problem_file import parse_problem
+from seds_casadi.model.gmm import GMM, check_order
+from seds_casadi.simulate.states import rollout_states
+from seds_casadi.verification.certificate import is_certified
+from seds_casadi.verification.measures import reproduction_scores
+from seds_casadi.verification.verify import verify
+from tests.io.test_problem_file import GOOD, write
+from tests.tolerances import TOL_EXACT
+
+
+# ------------------------------------------------------------------ bad orders
+@pytest.mark.parametrize("order", [0, 3, -1, True, 2.0, "2", None])
+def test_bad_order_is_one_clear_value_error(order):
+    with pytest.raises(ValueError, match=r"Expected order as 1 \(first-order motion\) or 2"):
+        check_order(order)
+    with pytest.raises(InputError, match=r"Expected order as 1 \(first-order motion\)"):
+        SEDS(order=order).fit(synthetic_loop(n_demos=1, n_steps=31))
+
+
+@pytest.mark.parametrize("value, expected", [("3", r"expected 1 \(first-order motion\) or 2 .*, got 3"),
+                                             ("true", r"expected 1 \(first-order motion\) .*, got True"),
+                                             ("2.0", r"expected 1 \(first-order motion\) .*, got 2.0")])
+def test_bad_order_in_a_problem_file_exits_3(tmp_path, capsys, value, expected):
+    path = write(tmp_path, GOOD.replace('shape = "Sine"', f'shape = "Sine"\norder = {value}'))
+    with pytest.raises(ProblemFileError, match=r"\[data\] order: " + expected):
+        parse_problem(path)
+    out = tmp_path / "run"
+    assert main(["solve", str(path), "--out", str(out)]) == 3
+    err = capsys.readouterr().err.strip().splitlines()
+    assert "[data] order" in err[-1] and "Traceback" not in "\n".join(err)
+    assert not out.exists()
+
+
+def test_problem_file_order_2_loads_state_demos(tmp_path):
+    path = write(tmp_path, GOOD.replace('shape = "Sine"', 'shape = "Sine"\norder = 2'))
+    spec = parse_problem(path)
+    assert spec["data"]["order"] == 2
+    from seds_casadi.io.problem_file import load_problem_data
+
+    demos = load_problem_data(spec)
+    assert demos.n_dims == 4 and demos.meta["order"] == 2
+    np.testing.assert_array_equal(demos.target, [0.0, 0.0, 0.0, 0.0])
+    assert parse_problem(write(tmp_path, GOOD, "g.toml"))["data"]["order"] == 1
+
+
+# ------------------------------------------------------------------ scaling
+def _scaled_model():
+    """K = 1, P = I certified in scaled units: A = [[-0.2, 1], [-1, -0.3]] on a 2-D state."""
+    A = np.array([[-0.2, 1.0], [-1.0, -0.3]])
+    Sx = np.array([[1.0, 0.2], [0.2, 0.5]])
+    cov = np.block([[Sx, Sx @ A.T], [A @ Sx, A @ Sx @ A.T + 0.1 * np.eye(2)]])
+    return GMM([1.0], [[0.3, -0.1, *(A @ [0.3, -0.1])]], [cov], [0.0, 0.0])
+
+
+def test_block_scaling_maps_the_certificate_and_the_field_to_user_units():
+    scaled = _scaled_model()
+    sc = BlockScaling(np.array([2.0, 0.0]), np.array([0.05, 3.0]))  # x in m, v in m/s
+    user = sc.model_to_user(scaled)
+    S = np.diag(sc.scale)
+    expected_P = np.linalg.inv(S) @ np.linalg.inv(S)
+    np.testing.assert_allclose(user.metric, expected_P * 2 / np.trace(expected_P), rtol=TOL_EXACT)
+    Z = np.random.default_rng(0).standard_normal((50, 2))
+    X = Z * sc.scale + sc.center
+    np.testing.assert_allclose(user.velocity(X), scaled.velocity(Z) * sc.scale, rtol=1e-8, atol=1e-12)
+    assert is_certified(scaled, margin=0.1) and is_certified(user, margin=0.1)
+    # the same field with P = I in user units is not certified: the metric is what maps over
+    assert not is_certified(dataclasses.replace(user, metric=None), margin=0.0)
+    back = sc.model_to_scaled(user)
+    np.testing.assert_allclose(back.means, scaled.means, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(back.covariances, scaled.covariances, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(back.metric, np.eye(2), atol=TOL_EXACT)  # P = I, as it was fitted
+
+
+def test_block_scaling_from_data_is_one_scalar_per_block():
+    demos = state_demos(synthetic_loop(n_demos=2, n_steps=61))
+    sc = BlockScaling.from_data(demos.X, demos.target)
+    x, v = demos.X[:, :2], demos.X[:, 2:]
+    assert np.allclose(sc.scale[:2], np.sqrt(np.mean(np.sum(x**2, axis=1)) / 2))
+    assert np.allclose(sc.scale[2:], np.sqrt(np.mean(np.sum(v**2, axis=1)) / 2))
+    Z, Zd = sc.data(demos.X, demos.Xd)
+    assert np.allclose(np.sqrt(np.mean(np.sum(Z[:, :2]**2, axis=1)) / 2), 1.0)
+    assert np.allclose(np.sqrt(np.mean(np.sum(Z[:, 2:]**2, axis=1)) / 2), 1.0)
+
+
+def test_estimator_order_2_refuses_inconsistent_inputs():
+    states = state_demos(synthetic_loop(n_demos=1, n_steps=31))
+    with pytest.raises(InputError, match="use SEDS\\(order=2\\)"):
+        SEDS().fit(states)
+    with pytest.raises(InputError, match="odd number of columns"):
+        SEDS(order=2).fit(np.zeros((10, 3)), np.zeros((10, 3)))
+    with pytest.raises(InputError, match="zero velocity part"):
+        SEDS(order=2).fit(states.X, states.Xd, attractor=[0.0, 0.0, 1.0, 0.0])
+
+
+def _damped_oscillator_demos():
+    """Position demos of ``a = -4 x - 1.5 v`` in the plane (a spiral into the origin, at rest)."""
+    from scipy.linalg import expm
+
+    A = np.block([[np.zeros((2, 2)), np.eye(2)], [-4.0 * np.eye(2), -1.5 * np.eye(2)]])
+    t = np.linspace(0.0, 6.0, 61)
+    demos = []
+    for x0 in ([1.0, 0.5], [-0.8, 1.0], [0.3, -1.0]):
+        states = np.array([expm(A * ti) @ np.array([*x0, 0.0, 0.0]) for ti in t])
+        demos.append(Demo(states[:, :2], states[:, 2:], t))
+    return Demos(tuple(demos), np.zeros(2), "oscillator")
+
+
+@pytest.mark.slow
+def test_second_order_fit_is_verified_as_the_2d_field_in_user_units(tmp_path):
+    demos = _damped_oscillator_demos()
+    est = SEDS(order=2, n_components=1, solver_options={"max_iter": 100}).fit(demos)
+    model, report = est.model_, est.verification_
+    assert model.order == 2 and model.n_dims == 4 and model.position_dims == 2
+    assert report.certified and report.attractor.shape == (4,)
+    np.testing.assert_array_equal(model.attractor, np.zeros(4))
+    # P = I in the per-block scaled state is S^-2 in user units: verify checks that P
+    scale = np.array(model.meta["state_scale"])
+    P = np.diag(1 / scale**2)
+    np.testing.assert_allclose(model.metric, P * 4 / np.trace(P), rtol=1e-9)
+    assert est.predict(np.zeros((3, 4))).shape == (3, 4)
+    model.save(tmp_path / "m.json")
+    again = verify(GMM.load(tmp_path / "m.json"), state_demos(demos))
+    assert again.certified and again.statement == report.statement
+    # rollouts from (x0, v0 = 0) follow the demos' positions
+    x0 = np.array([d.positions[0] for d in demos.demos])
+    result = rollout_states(model, x0, dt=0.01, max_time=6.0)
+    scores = reproduction_scores([positions(tr) for tr in result.trajectories],
+                                    result.times, demos)
+    assert scores["dtw_per_point"] < 0.05  # m per point, on paths about 1 m long
+
+
+@pytest.mark.slow
+def test_problem_file_order_2_solves_through_the_cli(tmp_path):
+    demos = _damped_oscillator_demos()
+    arrays = {}
+    for i, demo in enumerate(demos.demos):
+        arrays[f"pos_{i}"], arrays[f"t_{i}"] = demo.positions, demo.times
+    np.savez(tmp_path / "osc.npz", **arrays, target=np.zeros(2))
+    problem = write(tmp_path, """
+        [data]
+        source = "npz"
+        path = "osc.npz"
+        order = 2
+        [model]
+        n_components = 1
+        [objective]
+        kind = "likelihood"
+        [solver.ipopt]
+        max_iter = 60
+        """)
+    out = tmp_path / "run"
+    # 2: the 60-iteration limit may stop the solver; its best feasible model is still written
+    assert main(["solve", str(problem), "--out", str(out), "--quiet"]) in (0, 2)
+    model = json.loads((out / "model.json").read_text())
+    verdict = json.loads((out / "verify.json").read_text())
+    assert model["order"] == 2 and model["dim"] == 4 and model["meta"]["state_scaling"] == "blocks"
+    assert verdict["certified"] and len(verdict["attractor"]) == 4
