@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from seds_casadi import SEDS
-from seds_casadi.app.plotting import figure_rollouts
+from seds_casadi.app.rollout_figure import figure_rollouts
 from seds_casadi.data.synthetic import synthetic_nonlinear
 from seds_casadi.simulate.rollout import rollout
 

@@ -6,7 +6,8 @@ run folders, reports and plots, exit codes.
 - :mod:`~seds_casadi.app.pipeline`, :mod:`~seds_casadi.app.batch`: problem file -> run folder,
   many problem files -> a batch folder;
 - :mod:`~seds_casadi.app.rundir`: output paths (checked first, staged, moved in whole);
-- :mod:`~seds_casadi.app.report`, :mod:`~seds_casadi.app.plotting`: verify.json, report.md,
+- :mod:`~seds_casadi.app.report`, :mod:`~seds_casadi.app.plotting`,
+  :mod:`~seds_casadi.app.rollout_figure`: verify.json, report.md,
   report.html and their figures;
 - :mod:`~seds_casadi.app.errors`: exit codes and the machine-readable ``error`` object;
 - :mod:`~seds_casadi.app.inputs`: ``--data`` and number options.

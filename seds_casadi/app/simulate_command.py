@@ -93,7 +93,7 @@ def summary_record(args, starts, result) -> dict:
 def cmd_simulate(args, log) -> int:
     """``seds-casadi simulate MODEL.json --start X.. [--push T:DX,..] [--target-path FILE] --out DIR``."""
     from ..simulate.rollout import rollout
-    from .plotting import figure_rollouts
+    from .rollout_figure import figure_rollouts
     from .rundir import RunFolder
 
     with RunFolder(args.out, args.force, markers=SIMULATE_MARKERS) as run:

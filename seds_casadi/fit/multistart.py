@@ -30,7 +30,8 @@ from .config import FitConfig
 from .initial import feasible_start, fit_em
 from .metric import MetricPlan
 from .parallel import run_tasks
-from .solve import SolveResult, solve
+from .result import SolveResult
+from .solve import solve
 
 START_FAILURES = (InputError, SolverError, RuntimeError, np.linalg.LinAlgError, FloatingPointError)
 """What a start may raise once the user's input has been checked: an infeasible initial guess

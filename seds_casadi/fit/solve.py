@@ -1,4 +1,4 @@
-"""Solve a SEDS problem: scaling, solver call, status table, best feasible iterate, logs.
+"""Solve a SEDS problem: scaling, solver call, best feasible iterate, logs.
 
 Failure semantics: the returned model always satisfies Theorem 1 (a) and (b) with the
 margin.  If the solver stops early, fails, or ends at a point that fails the user-unit
@@ -11,27 +11,22 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
-import json
 import os
-import re
 import sys
 import time
 import warnings
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from ..core.exceptions import InputError, SolverError, SolverWarning
-from ..core.fileio import jsonable, write_text_atomic
+from ..core.fileio import write_text_atomic
 from ..core.status import (
-    INFEASIBLE,
     OPTIMAL,
     OPTIMAL_INACCURATE,
     SOLVER_ERROR,
-    USER_LIMIT,
 )
-from ..core.versions import library_versions
 from ..data.demos import check_samples
 from ..model.encodings import resolve_encoding
 from ..model.gmm import GMM, parameter_count
@@ -46,59 +41,11 @@ from ..nlp.parametrize import (
     theta_from_model,
 )
 from ..nlp.problem import DEFAULT_DELTA, DEFAULT_MARGIN, SEDSProblem, build_problem
+from ..nlp.solvers import map_status
 from ..verification.certificate import is_certified
+from .result import SolveResult, ipopt_timing, iteration_history
 
-__all__ = ["DEFAULT_DELTA", "DEFAULT_MARGIN", "STATUS_TABLE", "SolveResult", "SolverWarning",
-           "certificate", "map_status", "solve"]
-
-STATUS_TABLE = {
-    # Ipopt (ApplicationReturnStatus as CasADi spells it)
-    "Solve_Succeeded": OPTIMAL,
-    "Solved_To_Acceptable_Level": OPTIMAL_INACCURATE,
-    "Search_Direction_Becomes_Too_Small": OPTIMAL_INACCURATE,
-    "Feasible_Point_Found": OPTIMAL_INACCURATE,
-    "Maximum_Iterations_Exceeded": USER_LIMIT,
-    "Maximum_CpuTime_Exceeded": USER_LIMIT,
-    "Maximum_WallTime_Exceeded": USER_LIMIT,
-    "User_Requested_Stop": USER_LIMIT,
-    "Infeasible_Problem_Detected": INFEASIBLE,
-    "Diverging_Iterates": SOLVER_ERROR,
-    "Restoration_Failed": SOLVER_ERROR,
-    "Error_In_Step_Computation": SOLVER_ERROR,
-    "Not_Enough_Degrees_Of_Freedom": SOLVER_ERROR,
-    "Invalid_Problem_Definition": SOLVER_ERROR,
-    "Invalid_Option": SOLVER_ERROR,
-    "Invalid_Number_Detected": SOLVER_ERROR,
-    "Unrecoverable_Exception": SOLVER_ERROR,
-    "NonIpopt_Exception_Thrown": SOLVER_ERROR,
-    "Insufficient_Memory": SOLVER_ERROR,
-    "Internal_Error": SOLVER_ERROR,
-    # sqpmethod
-    "Solve_Succeeded_SQP": OPTIMAL,
-    "Maximum_Iterations_Exceeded_SQP": USER_LIMIT,
-    "Search_Direction_Becomes_Too_Small_SQP": OPTIMAL_INACCURATE,
-    "QP_Failure": SOLVER_ERROR,
-    "Infeasible_Problem_Detected_SQP": INFEASIBLE,
-}
-_UNIFIED = {"SOLVER_RET_SUCCESS": OPTIMAL, "SOLVER_RET_LIMITED": USER_LIMIT,
-            "SOLVER_RET_INFEASIBLE": INFEASIBLE}
-
-
-def map_status(raw: str, unified: str | None = None) -> str:
-    """One of :data:`seds_casadi.core.status.STATUSES` for a solver's own ``return_status``
-    (unknown: solver_error).
-
-    Parameters
-    ----------
-    raw : str
-        The solver's ``return_status``.
-    unified : str, optional
-        CasADi's ``unified_return_status``, for statuses the table does not know.
-    """
-    if raw in STATUS_TABLE:
-        return STATUS_TABLE[raw]
-    return _UNIFIED.get(unified or "", SOLVER_ERROR)
-
+__all__ = ["DEFAULT_DELTA", "DEFAULT_MARGIN", "SolverWarning", "certificate", "solve"]
 
 def certificate(model: GMM, margin: float) -> dict:
     """The verification module's certificate plus the numbers solve.json reports.
@@ -117,102 +64,6 @@ def certificate(model: GMM, margin: float) -> dict:
     lam, _ = rate_bounds(A, model.metric)
     res = float(np.abs(b + A @ model.attractor).max())
     return {"ok": is_certified(model, margin), "lambda_max": lam.tolist(), "a_residual": res}
-
-
-@dataclass
-class SolveResult:
-    """Outcome of :func:`solve` (all values JSON-ready through :meth:`to_dict`).
-
-    Parameters
-    ----------
-    model : GMM
-        User units.
-    status, raw_status : str
-        The status table's and the solver's own.
-    returned_best_feasible : bool
-    objective_value, initial_objective_value : float
-        User units.
-    iterations : int
-    history : list of dict
-        Per iteration: objective, inf_pr, inf_du, ...
-    timings : dict
-        Build, solve and the solver's own timings.
-    constraint_values : list
-        The stability constraints at the returned iterate.
-    min_minor : float, optional
-    lambda_max : list
-        Per component, the largest generalised eigenvalue of ``(P A_k + A_k^T P, P)``.
-    margin : float
-    n_parameters, n_variables : int
-        Free parameters (docs/design.md) and the decision vector's length.
-    log_path : str, optional
-        The solver log.
-    log_text : str
-        Its text.
-    info : dict
-        Scaled objectives, the scaling, the floors, ``p_role`` and ``P``, the seed, the
-        options.
-    """
-
-    model: GMM
-    status: str
-    raw_status: str
-    returned_best_feasible: bool
-    objective_value: float
-    initial_objective_value: float
-    iterations: int
-    history: list = field(default_factory=list)
-    timings: dict = field(default_factory=dict)
-    constraint_values: list = field(default_factory=list)
-    min_minor: float | None = None
-    lambda_max: list = field(default_factory=list)
-    margin: float = DEFAULT_MARGIN
-    n_parameters: int = 0
-    n_variables: int = 0
-    log_path: str | None = None
-    log_text: str = field(default="", repr=False)
-    info: dict = field(default_factory=dict)
-
-    def to_dict(self) -> dict:
-        """What goes in ``solve.json`` (the model itself goes in ``model.json``)."""
-        out = asdict(self)
-        out.pop("model")
-        out.pop("log_text")
-        out["versions"] = library_versions()
-        return jsonable(out)
-
-    def write(self, out_dir) -> Path:
-        """Write ``solve.json`` (and the solver log, if not yet there) atomically."""
-        out = Path(out_dir)
-        out.mkdir(parents=True, exist_ok=True)
-        if self.log_text and self.log_path:
-            log = Path(self.log_path)
-            if not log.exists():
-                write_text_atomic(log, self.log_text)
-        path = out / "solve.json"
-        write_text_atomic(path, json.dumps(self.to_dict(), indent=1, allow_nan=False) + "\n")
-        return path
-
-
-_TIMING_RE = re.compile(r"^\s*(\w+)\.+:\s+[\d.]+ \(sys:\s+[\d.]+ wall:\s+([\d.]+)\)")
-
-
-def _ipopt_timing(log_text: str) -> dict:
-    """Wall seconds of Ipopt's own timing statistics (last block in ``log_text``)."""
-    out = {}
-    for line in log_text.splitlines():
-        m = _TIMING_RE.match(line)
-        if m:
-            out[m.group(1)] = float(m.group(2))
-    return out
-
-
-def _history(stats: dict) -> list[dict]:
-    it = stats.get("iterations") or {}
-    keys = [k for k in ("obj", "inf_pr", "inf_du", "mu", "alpha_pr", "d_norm", "step_size")
-            if k in it]
-    n = len(it.get("obj", []))
-    return [{("objective" if k == "obj" else k): float(it[k][i]) for k in keys} for i in range(n)]
 
 
 def solve(X, Xd, attractor, initial: GMM, *, objective: str = "likelihood",
@@ -472,7 +323,7 @@ def _run_solver(built, problem: SEDSProblem, setup: _Setup, solver: str, log=Non
     if error_text:
         log_text += f"\nEXCEPTION: {error_text}\n"
     if built.log_file is not None:
-        stats = dict(stats, ipopt_timing=_ipopt_timing(log_text))
+        stats = dict(stats, ipopt_timing=ipopt_timing(log_text))
     return _Run(x_final, status, raw, stats, log_text, solve_s, error_text, log_name)
 
 
@@ -491,7 +342,7 @@ def _assemble_result(setup: _Setup, run: _Run, model: GMM, status: str, source: 
     timing.update({f"n_call_{k[7:]}": int(v) for k, v in stats.items() if k.startswith("n_call_")})
     if "ipopt_timing" in stats:
         timing["ipopt"] = stats["ipopt_timing"]
-    iterations = int(stats.get("iter_count", len(_history(stats))))
+    iterations = int(stats.get("iter_count", len(iteration_history(stats))))
     K, d = model.n_components, model.n_dims
     meta = dict(setup.initial.meta, objective=objective, solver=solver, status=status,
                 raw_status=run.raw_status, iterations=iterations,
@@ -503,7 +354,7 @@ def _assemble_result(setup: _Setup, run: _Run, model: GMM, status: str, source: 
     result = SolveResult(
         model=model, status=status, raw_status=run.raw_status, returned_best_feasible=best_feasible,
         objective_value=f_user, initial_objective_value=f0_user, iterations=iterations,
-        history=_history(stats), timings=timing, constraint_values=g_best.tolist(),
+        history=iteration_history(stats), timings=timing, constraint_values=g_best.tolist(),
         min_minor=float(g_best.min()) if g_best.size else None, lambda_max=cert["lambda_max"],
         margin=float(margin), n_parameters=parameter_count(K, d, objective),
         n_variables=setup.problem.layout.size, log_path=log_path, log_text=run.log_text,

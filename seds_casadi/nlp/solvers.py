@@ -1,5 +1,6 @@
-"""The solvers of a SEDS NLP: Ipopt and sqpmethod with their defaults, the iteration recorder
-that keeps the best feasible iterate, and the built ``nlpsol`` (one per problem and options)."""
+"""The solvers of a SEDS NLP: Ipopt and sqpmethod with their defaults, what their return
+statuses mean (:data:`STATUS_TABLE`), the iteration recorder that keeps the best feasible
+iterate, and the built ``nlpsol`` (one per problem and options)."""
 
 from __future__ import annotations
 
@@ -16,6 +17,7 @@ import casadi as ca
 import numpy as np
 
 from ..core.exceptions import InputError
+from ..core.status import INFEASIBLE, OPTIMAL, OPTIMAL_INACCURATE, SOLVER_ERROR, USER_LIMIT
 
 SOLVERS = ("ipopt", "ipopt-lbfgs", "sqp")
 PROGRESS_INTERVAL_S = 1.0  # a long solve logs one line this often (iteration, objective, violation)
@@ -24,6 +26,55 @@ HESSIANS = ("exact", "gauss-newton")
 the residual part and no cheaper per iteration (both come from the same natural-parameter
 products), it ends at "acceptable" accuracy on small synthetic problems and reached worse
 local minima on LASA CShape and Sine (docs/theory.md section 5)."""
+
+STATUS_TABLE = {  # the solver's return_status -> core.status
+    # Ipopt (ApplicationReturnStatus as CasADi spells it)
+    "Solve_Succeeded": OPTIMAL,
+    "Solved_To_Acceptable_Level": OPTIMAL_INACCURATE,
+    "Search_Direction_Becomes_Too_Small": OPTIMAL_INACCURATE,
+    "Feasible_Point_Found": OPTIMAL_INACCURATE,
+    "Maximum_Iterations_Exceeded": USER_LIMIT,
+    "Maximum_CpuTime_Exceeded": USER_LIMIT,
+    "Maximum_WallTime_Exceeded": USER_LIMIT,
+    "User_Requested_Stop": USER_LIMIT,
+    "Infeasible_Problem_Detected": INFEASIBLE,
+    "Diverging_Iterates": SOLVER_ERROR,
+    "Restoration_Failed": SOLVER_ERROR,
+    "Error_In_Step_Computation": SOLVER_ERROR,
+    "Not_Enough_Degrees_Of_Freedom": SOLVER_ERROR,
+    "Invalid_Problem_Definition": SOLVER_ERROR,
+    "Invalid_Option": SOLVER_ERROR,
+    "Invalid_Number_Detected": SOLVER_ERROR,
+    "Unrecoverable_Exception": SOLVER_ERROR,
+    "NonIpopt_Exception_Thrown": SOLVER_ERROR,
+    "Insufficient_Memory": SOLVER_ERROR,
+    "Internal_Error": SOLVER_ERROR,
+    # sqpmethod
+    "Solve_Succeeded_SQP": OPTIMAL,
+    "Maximum_Iterations_Exceeded_SQP": USER_LIMIT,
+    "Search_Direction_Becomes_Too_Small_SQP": OPTIMAL_INACCURATE,
+    "QP_Failure": SOLVER_ERROR,
+    "Infeasible_Problem_Detected_SQP": INFEASIBLE,
+}
+_UNIFIED = {"SOLVER_RET_SUCCESS": OPTIMAL, "SOLVER_RET_LIMITED": USER_LIMIT,
+            "SOLVER_RET_INFEASIBLE": INFEASIBLE}
+
+
+def map_status(raw: str, unified: str | None = None) -> str:
+    """One of :data:`seds_casadi.core.status.STATUSES` for a solver's own ``return_status``
+    (unknown: solver_error).
+
+    Parameters
+    ----------
+    raw : str
+        The solver's ``return_status``.
+    unified : str, optional
+        CasADi's ``unified_return_status``, for statuses the table does not know.
+    """
+    if raw in STATUS_TABLE:
+        return STATUS_TABLE[raw]
+    return _UNIFIED.get(unified or "", SOLVER_ERROR)
+
 
 IPOPT_DEFAULTS = {
     "tol": 1e-6,

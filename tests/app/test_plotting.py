@@ -28,7 +28,8 @@ def test_plot_helpers_return_axes_and_figures():
 def test_3d_overview_shows_3d_axes_and_projections():
     from mpl_toolkits.mplot3d import Axes3D
 
-    from seds_casadi.app.plotting import figure_overview, figure_rollouts
+    from seds_casadi.app.plotting import figure_overview
+    from seds_casadi.app.rollout_figure import figure_rollouts
     from seds_casadi.verification.verify import verify
 
     m = random_certified(2, 3, seed=2)

@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 from seds_casadi.core.exceptions import InputError, SolverError, SolverWarning
 from seds_casadi.data.synthetic import synthetic_linear, synthetic_nonlinear
 from seds_casadi.fit.initial import fit_em, stabilize
-from seds_casadi.fit.solve import map_status, solve
+from seds_casadi.fit.solve import solve
 from seds_casadi.model.gmm import GMM
 from seds_casadi.nlp.problem import DEFAULT_MARGIN, build_problem
 from seds_casadi.verification.verify import verify
@@ -105,14 +105,6 @@ def test_direction_and_cholesky_encoding(linear_demos):
         assert res.status == "optimal"
         assert res.objective_value < res.initial_objective_value
         assert verify(res.model, margin=DEFAULT_MARGIN, rollouts=False).certified
-
-
-def test_status_table():
-    assert map_status("Solve_Succeeded") == "optimal"
-    assert map_status("Solved_To_Acceptable_Level") == "optimal_inaccurate"
-    assert map_status("Maximum_Iterations_Exceeded") == "user_limit"
-    assert map_status("Infeasible_Problem_Detected") == "infeasible"
-    assert map_status("Something_New") == "solver_error"
 
 
 # derandomize: CI runs the same examples every time (a random draw found the case below)

@@ -79,3 +79,16 @@ def test_ipopt_calls_the_supplied_structured_hessian(objective):
     assert res.timings["n_call_nlp_grad_f"] > 0
     assert res.timings["n_call_nlp_hess_l"] > 0
     assert res.timings["n_call_nlp_hess_l"] >= res.iterations - 1
+
+
+def test_every_solver_status_maps_to_one_of_the_project_statuses():
+    from seds_casadi.core.status import STATUSES
+    from seds_casadi.nlp.solvers import STATUS_TABLE, map_status
+
+    assert set(STATUS_TABLE.values()) <= set(STATUSES)
+    assert map_status("Solve_Succeeded") == "optimal"
+    assert map_status("Solved_To_Acceptable_Level") == "optimal_inaccurate"
+    assert map_status("Maximum_Iterations_Exceeded") == "user_limit"
+    assert map_status("Infeasible_Problem_Detected") == "infeasible"
+    assert map_status("Something_New") == "solver_error"
+    assert map_status("Something_New", "SOLVER_RET_LIMITED") == "user_limit"  # CasADi's unified status
