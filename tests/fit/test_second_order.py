@@ -144,6 +144,20 @@ def test_second_order_fit_is_verified_as_the_2d_field_in_user_units(tmp_path):
     assert scores["dtw_per_point"] < 0.05  # m per point, on paths about 1 m long
 
 
+def test_a_warm_start_at_order_2_starts_from_the_model_in_the_fit_units():
+    from seds_casadi.data.states import state_demos as states_of
+    from seds_casadi.fit.config import FitConfig
+    from seds_casadi.fit.second_order import fit_states
+
+    s = states_of(_damped_oscillator_demos())
+    options = {"solver_options": {"max_iter": 100}}
+    first = fit_states(s.X, s.Xd, s.target, FitConfig(n_components=1, **options)).result
+    again = fit_states(s.X, s.Xd, s.target, FitConfig(**options), init_model=first.model).result
+    # the user-unit model read as a scaled one starts near 657; mapped, it starts near the optimum
+    assert again.initial_objective_value < 4 * first.objective_value
+    assert abs(again.objective_value - first.objective_value) <= 1e-8 * abs(first.objective_value)
+
+
 @pytest.mark.slow
 def test_problem_file_order_2_solves_through_the_cli(tmp_path):
     demos = _damped_oscillator_demos()
