@@ -27,8 +27,6 @@ from seds_casadi.core.versions import library_versions, machine_description
 RESULTS = ROOT / "benchmarks" / "results"
 FORMAT = "seds-casadi/bench-results@1"
 _RUN: dict = {}
-# taken when a benchmark script starts, not when it saves
-_START = (datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"), os.getloadavg()[0])
 
 
 @dataclass
@@ -63,26 +61,31 @@ def _git(*args: str) -> str:
     return out.stdout.strip() if out.returncode == 0 else ""
 
 
-def current_run(note: str = "") -> tuple[str, dict]:
-    """This process's run id and record, made once (every store of a run shares it).
+def _start_record() -> dict:
+    """What the measurement depends on, read when the script starts (not when it saves).
 
     ``dirty`` ignores benchmarks/results/ and docs/benchmarks.md, which a run writes itself.
     """
+    status = _git("status", "--porcelain", "--untracked-files=no", "--", ".",
+                  ":!benchmarks/results", ":!docs/benchmarks.md")
+    script = Path(sys.argv[0]).resolve()
+    try:
+        script = script.relative_to(ROOT)
+    except ValueError:
+        pass
+    return {"date": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
+            "commit": _git("rev-parse", "--short", "HEAD") or "unknown", "dirty": bool(status),
+            "machine": machine_description(), "versions": library_versions(),
+            "load_average": round(os.getloadavg()[0], 2),
+            "command": " ".join(["python", str(script), *_flags(sys.argv[1:])]), "note": ""}
+
+
+def current_run(note: str = "") -> tuple[str, dict]:
+    """This process's run id and record (every store of a run shares them)."""
     if not _RUN:
-        date, load_average = _START
-        status = _git("status", "--porcelain", "--untracked-files=no", "--", ".",
-                      ":!benchmarks/results", ":!docs/benchmarks.md")
-        script = Path(sys.argv[0]).resolve()
-        try:
-            script = script.relative_to(ROOT)
-        except ValueError:
-            pass
-        _RUN.update(id=f"{date} {os.getpid()}", record={
-            "date": date, "commit": _git("rev-parse", "--short", "HEAD") or "unknown",
-            "dirty": bool(status), "machine": machine_description(),
-            "versions": library_versions(), "load_average": round(load_average, 2),
-            "command": " ".join(["python", str(script), *_flags(sys.argv[1:])]), "note": note})
-    elif note:
+        record = dict(_START)
+        _RUN.update(id=f"{record['date']} {os.getpid()}", record=record)
+    if note:
         _RUN["record"]["note"] = note
     return _RUN["id"], _RUN["record"]
 
@@ -149,6 +152,12 @@ def store(path: Path, key: dict, results: dict, note: str = "") -> None:
         _write(path, stored)
 
 
+def unsaved(rows: list[dict]) -> Results:
+    """``rows`` as this run's, not written: a subset run is a check, not the published table."""
+    run_id, record = current_run()
+    return Results(rows=[{**r, "runs": [run_id]} for r in rows], runs={run_id: record})
+
+
 def save(path: Path, rows: list[dict], runs: dict | None = None, note: str = "") -> None:
     """Replace the file's rows by ``rows``; rows without ``"runs"`` are this run's.
 
@@ -160,3 +169,6 @@ def save(path: Path, rows: list[dict], runs: dict | None = None, note: str = "")
             row["runs"] = [run_id]
     with _locked(path):
         _write(path, Results(rows=rows, runs={**(runs or {}), run_id: record}))
+
+
+_START = _start_record()

@@ -37,7 +37,7 @@ from seds_casadi.fit.config import FitConfig
 from seds_casadi.fit.initial import fit_em
 from seds_casadi.fit.selection import fit_seds
 from seds_casadi.model.gmm import parameter_count
-from seds_casadi.nlp.problem import DEFAULT_MARGIN
+from seds_casadi.nlp.settings import DEFAULT_MARGIN
 from seds_casadi.verification.measures import eq23
 from seds_casadi.verification.verify import verify
 

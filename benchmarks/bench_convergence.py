@@ -185,6 +185,8 @@ def main() -> None:
     path = RESULTS / f"bench_convergence_{args.tag}.json"
     if args.render_only and args.note:
         ap.error("--note describes a measurement: give it with the run, not with --render-only")
+    if args.shapes and path.exists() and not (args.resume or args.render_only):
+        ap.error(f"--shapes would replace {path.name} with a subset: give a new --tag, or --resume")
     if not args.render_only:
         measure(args, path)
     stored = load(path)

@@ -9,7 +9,9 @@
 Usage: python benchmarks/bench_jit.py [--shapes Angle CShape Sine | --shapes all] [--render-only]
        [--no-write]
 
-The table cells are kept in benchmarks/results/bench_jit.json.
+``--shapes all`` is the published run: its table cells are kept in
+benchmarks/results/bench_jit.json and written into docs/benchmarks.md; a few shapes (the
+default) are a check, printed only.
 """
 
 from __future__ import annotations
@@ -23,15 +25,16 @@ import warnings
 import numpy as np
 
 from _common import header, median_time, table, write_section
-from _results import RESULTS, Results, load, save
+from _results import RESULTS, Results, load, save, unsaved
 from seds_casadi.core.exceptions import SolverWarning
 from seds_casadi.data.lasa import load_lasa, protocol_p1
 from seds_casadi.fit.config import FitConfig
 from seds_casadi.fit.initial import fit_em, stabilize
 from seds_casadi.fit.selection import fit_seds
 from seds_casadi.fit.solve import solve
-from seds_casadi.nlp.problem import DEFAULT_MARGIN, build_problem
+from seds_casadi.nlp.problem import build_problem
 from seds_casadi.nlp.scaling import Scaling
+from seds_casadi.nlp.settings import DEFAULT_MARGIN
 
 PATH = RESULTS / "bench_jit.json"
 
@@ -162,10 +165,12 @@ def main():
                     help="re-render the tables from benchmarks/results/ without measuring")
     ap.add_argument("--no-write", action="store_true")
     args = ap.parse_args()
-    if args.shapes == ["all"]:
+    published = args.shapes == ["all"]  # the docs' table; a few shapes are a check
+    if published:
         from seds_casadi.data.lasa import lasa_names
 
         args.shapes = lasa_names()
+    stored = load(PATH)
     if not args.render_only:
         demos = protocol_p1(load_lasa("Angle"))
         h = hessian_times(demos)
@@ -173,11 +178,14 @@ def main():
         s = solve_times(demos)
         print(s, flush=True)
         w = sweep_times(args.shapes)
-        save(PATH, [{"table": name, "cells": cells}
-                    for name, part in (("hessian", h), ("solve", s), ("sweep", w)) for cells in part])
-    text = render(load(PATH))
+        rows = [{"table": name, "cells": cells}
+                for name, part in (("hessian", h), ("solve", s), ("sweep", w)) for cells in part]
+        if published:
+            save(PATH, rows)
+        stored = load(PATH) if published else unsaved(rows)
+    text = render(stored)
     print(text)
-    if not args.no_write:
+    if not args.no_write and (published or args.render_only):
         write_section("bench_jit", text)
 
 if __name__ == "__main__":

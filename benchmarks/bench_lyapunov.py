@@ -26,7 +26,7 @@ from seds_casadi.data.lasa import lasa_names, load_lasa, protocol_p1
 from seds_casadi.fit.config import FitConfig
 from seds_casadi.fit.selection import fit_seds
 from seds_casadi.model.lyapunov import condition_number, fraction_away
-from seds_casadi.nlp.problem import DEFAULT_MARGIN
+from seds_casadi.nlp.settings import DEFAULT_MARGIN
 from seds_casadi.verification.measures import eq23
 from seds_casadi.verification.verify import verify
 

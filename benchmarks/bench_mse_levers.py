@@ -26,15 +26,14 @@ import warnings
 import numpy as np
 
 from _common import header, table, write_section
-from _results import RESULTS, Results, load, save
+from _results import RESULTS, Results, load, save, unsaved
 from seds_casadi.core.exceptions import SolverWarning
 from seds_casadi.data.lasa import lasa_names, load_lasa, protocol_p1
 from seds_casadi.fit.initial import feasible_start as initial_guess
-from seds_casadi.fit.initial import fit_em
+from seds_casadi.fit.initial import fit_em, start_headroom_for
 from seds_casadi.fit.solve import solve
-from seds_casadi.model.lyapunov import start_headroom
-from seds_casadi.nlp.problem import DEFAULT_DELTA, DEFAULT_MARGIN, build_problem
-from seds_casadi.nlp.scaling import Scaling
+from seds_casadi.nlp.problem import build_problem
+from seds_casadi.nlp.settings import DEFAULT_MARGIN
 from seds_casadi.verification.measures import eq23
 
 K = 6
@@ -49,7 +48,7 @@ def run_shape(name: str) -> list[dict]:
     em = fit_em(X, Xd, K, attractor=target, random_state=0)
     # the start fit_seds makes: the constrained regression with its headroom above the floor
     identity = np.eye(X.shape[1])
-    headroom = start_headroom(DEFAULT_DELTA, identity) / Scaling.from_data(X, Xd, target).rate
+    headroom = start_headroom_for(X, Xd, target, identity)
     guess = initial_guess(em, X, Xd, target, DEFAULT_MARGIN, identity, headroom)
     mse = build_problem(K, X.shape[1], X.shape[0], objective="mse")
     lik = build_problem(K, X.shape[1], X.shape[0], objective="likelihood")
@@ -110,15 +109,19 @@ def main() -> None:
     ap.add_argument("--render-only", action="store_true")
     ap.add_argument("--no-write", action="store_true")
     args = ap.parse_args()
+    published = not args.shapes  # a subset is a check, printed only
+    stored = load(PATH)
     if not args.render_only:
         rows = []
         for name in args.shapes or lasa_names():
             rows += run_shape(name)
             print(json.dumps(rows[-3:]), flush=True)
-            save(PATH, rows)  # saved as it goes: a long run can be cut
-    body = render(load(PATH))
+            if published:
+                save(PATH, rows)  # saved as it goes: a long run can be cut
+        stored = load(PATH) if published else unsaved(rows)
+    body = render(stored)
     print(body)
-    if not args.no_write:
+    if not args.no_write and (published or args.render_only):
         write_section("bench_mse_levers", "## SEDS-MSE: a likelihood start and a Gauss-Newton "
                       "first solve (`benchmarks/bench_mse_levers.py`)\n\n" + body)
 

@@ -29,7 +29,7 @@ from seds_casadi.core.exceptions import SolverWarning
 from seds_casadi.data.lasa import load_lasa, protocol_p1
 from seds_casadi.fit.config import FitConfig
 from seds_casadi.fit.selection import fit_seds
-from seds_casadi.nlp.problem import DEFAULT_MARGIN
+from seds_casadi.nlp.settings import DEFAULT_MARGIN
 from seds_casadi.verification.measures import eq23
 from seds_casadi.verification.verify import verify
 

@@ -34,7 +34,7 @@ from seds_casadi.data.synthetic import synthetic_loop
 from seds_casadi.fit.config import FitConfig
 from seds_casadi.fit.estimator import SEDS
 from seds_casadi.fit.second_order import BlockScaling, fit_states
-from seds_casadi.nlp.problem import DEFAULT_MARGIN
+from seds_casadi.nlp.settings import DEFAULT_MARGIN
 from seds_casadi.simulate.rollout import rollout
 from seds_casadi.simulate.states import rollout_states
 from seds_casadi.verification.measures import reproduction_scores
@@ -130,6 +130,20 @@ def run_trial(name: str) -> dict:
     return row
 
 
+def scaling_gap(rows: list[dict]) -> str:
+    """The joint-against-per-block sentence, from the rows (empty if either trial is missing)."""
+    by = {r["trial"]: r for r in rows}
+    if not {"joint_learned", "blocks_learned"} <= set(by):
+        return ""
+    _, states, _ = loop_data()
+    scale = BlockScaling.from_data(states.X, states.target).scale
+    return (f"; joint against per-block scaling with a learned P "
+            f"({1e3 * by['joint_learned']['dtw_per_point']:.1f} against "
+            f"{1e3 * by['blocks_learned']['dtw_per_point']:.1f} mm) differ by scales of "
+            f"{scale[0]:.3g} against {scale[-1]:.3g}, so that gap shows how sensitive this "
+            "nonconvex fit is, not a merit of either")
+
+
 def render(stored: Results) -> str:
     rows = stored.rows
     cols = ["trial", "what", "certified", "status", "iterations", "fit s", "DTW / point (m)",
@@ -150,9 +164,7 @@ def render(stored: Results) -> str:
         "a rollout makes the loop when its path crosses itself "
         "(`verification.measures.self_crossings`). `certified` is the "
         "verification of the 4-D field in user units with the model's own P. Every trial is "
-        "one start (EM seed 0); joint against per-block "
-        "scaling with a learned P (12.8 against 1.9 mm) differ by scales of 0.181 against "
-        "0.188, so that gap shows how sensitive this nonconvex fit is, not a merit of either.",
+        "one start (EM seed 0)" + scaling_gap(rows) + ".",
         *(["\n".join(run_notes(stored.runs_of()))] if run_notes(stored.runs_of()) else []),
         table(cols, body), away_table()])
 

@@ -29,7 +29,7 @@ from seds_casadi.fit.config import FitConfig
 from seds_casadi.fit.initial import fit_em
 from seds_casadi.fit.selection import fit_seds
 from seds_casadi.model.gmm import parameter_count
-from seds_casadi.nlp.problem import DEFAULT_MARGIN
+from seds_casadi.nlp.settings import DEFAULT_MARGIN
 from seds_casadi.verification.measures import eq23
 from seds_casadi.verification.verify import verify
 
@@ -70,7 +70,8 @@ def run(shapes, objectives, starts, sweep):
         for obj in objectives:
             row[f"{obj}_k6"] = one(demos, obj, n_components=6)
             if starts > 1 and obj == "likelihood":
-                row[f"{obj}_k6_starts"] = one(demos, obj, n_components=6, n_starts=starts)
+                row[f"{obj}_k6_starts"] = dict(one(demos, obj, n_components=6, n_starts=starts),
+                                               starts=starts)
             if sweep:
                 row[f"{obj}_bic"] = one(demos, obj, k_range=(1, 10))
                 row[f"gmr_{obj}_bic"] = gmr(demos, row[f"{obj}_bic"]["K"])
@@ -96,6 +97,9 @@ def render(stored: Results, objectives, starts) -> str:
            "((x - xi*) . xd > 0), which no model meeting Theorem 1 can follow (docs/theory.md "
            "section 6).",
            ""]
+    stored_starts = {r[f"{o}_k6_starts"].get("starts", starts) for r in rows for o in objectives
+                     if f"{o}_k6_starts" in r}  # rows measured before the count was kept: --starts
+    starts = "/".join(map(str, sorted(stored_starts))) or starts
     configs = [("k6", "K = 6, one solve"), ("k6_starts", f"K = 6, best of {starts} EM seeds"),
                ("bic", "K by BIC over 1..10")]
     for key, label in configs:
@@ -145,6 +149,9 @@ def main():
     tag = "_".join(args.objectives)
     path = RESULTS / f"bench_seds_{tag}.json"
     if args.render_only:
+        if not path.exists():
+            parser.error(f"no stored rows in {path.relative_to(RESULTS.parent.parent)}: "
+                         "measure them first (without --render-only)")
         stored = load(path)
         for r in stored.rows:
             r.setdefault("away", away_fraction(protocol_p1(load_lasa(r["name"]))))

@@ -15,12 +15,13 @@ import time
 import warnings
 
 from _common import header, write_section
-from _results import RESULTS, Results, load, save
+from _results import RESULTS, Results, load, save, unsaved
 from seds_casadi.core.exceptions import SolverWarning
 from seds_casadi.data.lasa import load_lasa, protocol_p1
 from seds_casadi.fit.initial import fit_em, stabilize
 from seds_casadi.fit.solve import solve
-from seds_casadi.nlp.problem import DEFAULT_MARGIN, build_problem
+from seds_casadi.nlp.problem import build_problem
+from seds_casadi.nlp.settings import DEFAULT_MARGIN
 from seds_casadi.verification.measures import eq23
 
 
@@ -90,16 +91,20 @@ def main(argv=None) -> str:
     ap.add_argument("--no-write", action="store_true")
     args = ap.parse_args(argv)
     path = RESULTS / f"bench_solvers_{args.objective}.json"
+    published = all(getattr(args, k) == ap.get_default(k) for k in ("shapes", "solvers", "K"))
+    stored = load(path)
     if not args.render_only:
         rows = []
         for shape in args.shapes:
             for solver in args.solvers:
                 rows.append(run_one(shape, solver, args.objective, args.K, args.repeats))
                 print(rows[-1], flush=True)
-        save(path, rows)
-    section = render(load(path), args.objective)
+        if published:  # other shapes, solvers or K are a check, printed only
+            save(path, rows)
+        stored = load(path) if published else unsaved(rows)
+    section = render(stored, args.objective)
     print(section)
-    if not args.no_write:
+    if not args.no_write and (published or args.render_only):
         write_section(f"bench_solvers_{args.objective}", section)
     return section
 

@@ -21,7 +21,7 @@ from __future__ import annotations
 import argparse
 
 from _common import header, published_setup, table, write_section
-from _results import RESULTS, Results, load, save
+from _results import RESULTS, Results, load, save, unsaved
 from seds_casadi import Demos, load_lasa, protocol_p1
 from seds_casadi.fit.config import FitConfig
 from seds_casadi.fit.selection import fit_seds
@@ -91,11 +91,16 @@ def main() -> None:
                         help="re-render the table from benchmarks/results/ without fitting")
     parser.add_argument("--no-write", action="store_true")
     args = parser.parse_args()
+    published = args.shapes == list(SHAPES)  # other shapes are a check, printed only
+    stored = load(PATH)
     if not args.render_only:
-        save(PATH, [{"shape": shape, "cells": one_shape(shape)} for shape in args.shapes])
-    text = render(load(PATH))
+        rows = [{"shape": shape, "cells": one_shape(shape)} for shape in args.shapes]
+        if published:
+            save(PATH, rows)
+        stored = load(PATH) if published else unsaved(rows)
+    text = render(stored)
     print(text)
-    if not args.no_write:
+    if not args.no_write and (published or args.render_only):
         write_section("bench_warm_start", text)
 
 if __name__ == "__main__":

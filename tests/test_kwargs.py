@@ -92,21 +92,22 @@ def _loop_model():
 
 VAR_KEYWORD_CALLS = {
     "seds_casadi.fit.estimator.SEDS.set_params":
-        (lambda: seds_casadi.SEDS().set_params(n_start=2), InputError),
+        (lambda: seds_casadi.SEDS().set_params(n_start=2), InputError, "n_start"),
     "seds_casadi.fit.config.FitConfig.replace":
         (lambda: __import__("seds_casadi.fit.config", fromlist=["x"]).FitConfig().replace(seeds=1),
-         TypeError),
+         TypeError, "seeds"),
     "seds_casadi.simulate.states.rollout_states":
         (lambda: __import__("seds_casadi.simulate.states", fromlist=["x"]).rollout_states(
-            _loop_model(), [[1.0, 0.0]], max_tme=1.0), TypeError),
+            _loop_model(), [[1.0, 0.0]], max_tme=1.0), TypeError, "max_tme"),
     "seds_casadi.verification.metric_search.verify_with_search":
         (lambda: __import__("seds_casadi.verification.metric_search", fromlist=["x"])
-         .verify_with_search(_model(), n_vdot_sample=16), TypeError),
+         .verify_with_search(_model(), n_vdot_sample=16), TypeError, "n_vdot_sample"),
     "seds_casadi.data.synthetic.synthetic_nonlinear":
         (lambda: __import__("seds_casadi.data.synthetic", fromlist=["x"]).synthetic_nonlinear(
-            np.array([[1.0, 1.0]]), max_angel=1.0), TypeError),
+            np.array([[1.0, 1.0]]), max_angel=1.0), TypeError, "max_angel"),
 }
-"""Every public callable that takes ``**kwargs``, with a call that passes it a misspelt keyword."""
+"""Every public callable that takes ``**kwargs``: a call that passes it a misspelt keyword, the
+error it must raise and the word the message must name."""
 
 
 def test_every_var_keyword_callable_is_listed():
@@ -117,6 +118,6 @@ def test_every_var_keyword_callable_is_listed():
 
 @pytest.mark.parametrize("name", sorted(VAR_KEYWORD_CALLS))
 def test_a_misspelt_keyword_is_refused(name):
-    call, error = VAR_KEYWORD_CALLS[name]
-    with pytest.raises(error):
+    call, error, word = VAR_KEYWORD_CALLS[name]
+    with pytest.raises(error, match=word):
         call()

@@ -3,6 +3,7 @@ the map), no module imports another in a circle, imports made inside functions i
 every package says what it may import."""
 
 import ast
+import re
 from pathlib import Path
 
 import pytest
@@ -118,7 +119,30 @@ def test_no_import_circle():
     assert not circles(GRAPH), f"import circles: {circles(GRAPH)}"
 
 
+def said_may_import(doc: str) -> set[str] | None:
+    """The packages a docstring's ``May import: ...`` sentence names (None: no such sentence)."""
+    match = re.search(r"May import:(.*?)(?:\.\s|\.?$)", doc, re.S)
+    return None if match is None else set(re.findall(r"seds_casadi\.(\w+)", match.group(1)))
+
+
+def test_the_sentence_is_read_as_written():
+    assert said_may_import("May import: :mod:`seds_casadi.core`.  Never :mod:`seds_casadi.nlp`.") \
+        == {"core"}
+    assert said_may_import("Says nothing") is None
+
+
 @pytest.mark.parametrize("package", sorted(MAY_IMPORT))
 def test_each_package_says_what_it_may_import(package):
     doc = ast.get_docstring(ast.parse((PACKAGE / package / "__init__.py").read_text())) or ""
-    assert "import" in doc.lower(), f"seds_casadi/{package}/__init__.py: no word on what it may import"
+    said = said_may_import(doc)
+    assert said is not None, f"seds_casadi/{package}/__init__.py: no 'May import:' sentence"
+    assert said == MAY_IMPORT[package], (f"seds_casadi/{package}/__init__.py says it may import "
+                                         f"{sorted(said)}, the map {sorted(MAY_IMPORT[package])}")
+
+
+def test_every_import_of_the_package_is_resolved_to_a_module():
+    """An import the walk cannot place would slip past every rule above."""
+    lost = {m: sorted(t for t in imports_of(p) if t not in MODULES) for m, p in MODULES.items()}
+    assert not {m: t for m, t in lost.items() if t}
+    assert "seds_casadi.core.log" in GRAPH["seds_casadi.app.cli"]  # a relative import, two levels
+    assert "seds_casadi.model.kernel" in GRAPH["seds_casadi.model.gmm"]  # "from . import kernel"

@@ -12,5 +12,7 @@ run folders, reports and plots, exit codes.
 - :mod:`~seds_casadi.app.errors`: exit codes and the machine-readable ``error`` object;
 - :mod:`~seds_casadi.app.inputs`: ``--data`` and number options.
 
-The top of the house: it may import every other package, and none imports it.
+May import: :mod:`seds_casadi.core`, :mod:`seds_casadi.model`, :mod:`seds_casadi.data`,
+:mod:`seds_casadi.simulate`, :mod:`seds_casadi.nlp`, :mod:`seds_casadi.verification`,
+:mod:`seds_casadi.fit`, :mod:`seds_casadi.io`: the top of the house, which none imports.
 """

@@ -3,11 +3,11 @@
 Each problem runs in a worker (a local process, or a task on a ``dask.distributed``
 cluster) inside a private temporary folder; the worker sends back its summary row and
 the files of its run folder, and this process writes them, so the workers need to read
-the problem files and their data but not to share the output folder.  A failing problem
+the problem files and their data but not to share the output folder.  A failing problem file
 becomes a row of the summary (with its machine-readable ``error`` object, also in its
 run folder's solve.json) and never stops the others.
 
-Output: ``OUT/<problem name>/`` per problem, ``OUT/summary.csv``, ``OUT/summary.md`` and
+Output: ``OUT/<problem name>/`` per problem file, ``OUT/summary.csv``, ``OUT/summary.md`` and
 ``OUT/batch.json``.  The batch's exit code is 0 when every run exits 0, else the largest
 run exit code (4 internal error, 3 bad input, 2 solver failure, 1 not certified).
 """
@@ -47,30 +47,30 @@ def available_cores() -> int:
         return os.cpu_count() or 1
 
 
-def run_names(problems: list[str]) -> list[str]:
+def run_names(problem_files: list[str]) -> list[str]:
     """One run folder name per problem file: its stem, made unique with ``-2``, ``-3``, ..."""
     names, seen = [], {}
-    for problem in problems:
-        stem = Path(problem).stem or "problem"
+    for problem_file in problem_files:
+        stem = Path(problem_file).stem or "problem"
         seen[stem] = seen.get(stem, 0) + 1
         names.append(stem if seen[stem] == 1 else f"{stem}-{seen[stem]}")
     return names
 
 
-def _error_files(problem: str, name: str, exc: BaseException) -> tuple[dict, dict]:
+def _error_files(problem_file: str, name: str, exc: BaseException) -> tuple[dict, dict]:
     """The ``error`` record of a failed run, and its run folder: solve.json (and error.log)."""
     files = {}
-    log = getattr(exc, "seds_error_log", None)
-    if log is not None and Path(log).is_file():
-        files["error.log"] = Path(log).read_bytes()
+    log_path = getattr(exc, "seds_error_log", None)
+    if log_path is not None and Path(log_path).is_file():
+        files["error.log"] = Path(log_path).read_bytes()
         exc.seds_error_log = f"{name}/error.log"  # where it ends up, relative to the batch folder
     record = error_record(exc)
-    solve = {"problem": problem, "exit_code": record["code"], "error": record}
+    solve = {"problem": problem_file, "exit_code": record["code"], "error": record}
     files["solve.json"] = (json.dumps(solve, indent=1) + "\n").encode()
     return record, files
 
 
-def run_one(problem: str, name: str) -> tuple[dict, dict]:
+def run_one(problem_file: str, name: str) -> tuple[dict, dict]:
     """Worker task: solve one problem file in a private temporary folder.
 
     Returns
@@ -86,13 +86,13 @@ def run_one(problem: str, name: str) -> tuple[dict, dict]:
 
     t0 = time.perf_counter()
     row = dict.fromkeys(SUMMARY_COLUMNS)
-    row.update(problem=problem, run=name)
+    row.update(problem=problem_file, run=name)
     with tempfile.TemporaryDirectory(prefix="seds-batch-") as tmp, threadpool_limits(THREADS_PER_TASK):
         out = Path(tmp) / name
         try:
-            outcome = run_problem(Path(problem), out)
-        except Exception as exc:  # reported in the table; the other problems go on
-            row["error"], files = _error_files(problem, name, exc)
+            outcome = run_problem(Path(problem_file), out)
+        except Exception as exc:  # reported in the table; the other problem files go on
+            row["error"], files = _error_files(problem_file, name, exc)
             row["exit_code"] = row["error"]["code"]
         else:
             files = {p.name: p.read_bytes() for p in sorted(out.iterdir())}
@@ -104,12 +104,12 @@ def run_one(problem: str, name: str) -> tuple[dict, dict]:
     return row, files
 
 
-def _failed_task(problem: str, name: str, exc: BaseException) -> tuple[dict, dict]:
+def _failed_task(problem_file: str, name: str, exc: BaseException) -> tuple[dict, dict]:
     """A task whose worker itself failed (a crashed process, a lost Dask worker)."""
-    record, files = _error_files(problem, name, exc)
+    record, files = _error_files(problem_file, name, exc)
     record["stage"] = "worker"
     row = dict.fromkeys(SUMMARY_COLUMNS)
-    row.update(problem=problem, run=name, exit_code=record["code"], error=record)
+    row.update(problem=problem_file, run=name, exit_code=record["code"], error=record)
     return row, files
 
 
@@ -117,10 +117,11 @@ def _run_local(tasks: list, jobs: int, log):
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor, as_completed
 
-    log(f"batch: {len(tasks)} problems on {jobs} local worker process(es), "
+    log(f"batch: {len(tasks)} problem files on {jobs} local worker process(es), "
         f"{THREADS_PER_TASK} thread each")
     with ProcessPoolExecutor(max_workers=jobs, mp_context=multiprocessing.get_context("spawn")) as pool:
-        futures = {pool.submit(run_one, problem, name): (problem, name) for problem, name in tasks}
+        futures = {pool.submit(run_one, problem_file, name): (problem_file, name)
+                   for problem_file, name in tasks}
         for future in as_completed(futures):
             try:
                 yield future.result()
@@ -153,10 +154,10 @@ def _run_dask(tasks: list, address: str, log):
         raise InputError(f"--scheduler {address}: cannot connect to a Dask scheduler ({exc})") from None
     with client:
         threads = client.nthreads()
-        log(f"batch: {len(tasks)} problems on the Dask cluster at {address}: {len(threads)} worker(s), "
+        log(f"batch: {len(tasks)} problem files on the Dask cluster at {address}: {len(threads)} worker(s), "
             f"{sum(threads.values())} thread(s)")
-        futures = {client.submit(run_one, problem, name, pure=False): (problem, name)
-                   for problem, name in tasks}
+        futures = {client.submit(run_one, problem_file, name, pure=False): (problem_file, name)
+                   for problem_file, name in tasks}
         for future in as_completed(futures):
             try:
                 yield future.result()
@@ -186,7 +187,7 @@ def summary_markdown(rows: list) -> str:
     """The summary table as markdown, with a count of outcomes first."""
     certified = sum(row["verdict"] == "certified" for row in rows)
     failed = sum(row["error"] is not None for row in rows)
-    lines = [f"# Batch of {len(rows)} problem(s)", "",
+    lines = [f"# Batch of {len(rows)} problem file(s)", "",
              f"{certified} certified, {len(rows) - certified - failed} not certified without error, "
              f"{failed} with an error (see the error column and each run's solve.json).", "",
              "| " + " | ".join(SUMMARY_COLUMNS) + " |", "|" + "---|" * len(SUMMARY_COLUMNS)]
@@ -200,18 +201,18 @@ def batch_exit_code(rows: list) -> int:
     return max((row["exit_code"] for row in rows), default=EXIT_OK)
 
 
-def run_batch(problems, out, *, jobs: int | None = None, scheduler: str | None = None,
+def run_batch(problem_files, out, *, jobs: int | None = None, scheduler: str | None = None,
               force: bool = False, log=quiet) -> dict:
     """Run every problem file and write the batch folder.
 
     Parameters
     ----------
-    problems : list of str or Path
+    problem_files : list of str or Path
         Problem files (TOML).
     out : str or Path
         The batch folder (checked before any work, see :mod:`seds_casadi.app.rundir`).
     jobs : int, optional
-        Local worker processes (default: one per core, at most one per problem); more than
+        Local worker processes (default: one per core, at most one per problem file); more than
         the cores is reduced to the cores.  Ignored with ``scheduler``.
     scheduler : str, optional
         Address of a ``dask.distributed`` scheduler (e.g. ``tcp://host:8786``).
@@ -223,19 +224,19 @@ def run_batch(problems, out, *, jobs: int | None = None, scheduler: str | None =
     Returns
     -------
     dict
-        ``rows`` (one summary row per problem, in the given order) and ``exit_code``.
+        ``rows`` (one summary row per problem file, in the given order) and ``exit_code``.
     """
-    problems = [os.path.abspath(p) for p in problems]  # workers may run in another folder
-    if not problems:
+    problem_files = [os.path.abspath(p) for p in problem_files]  # workers may run in another folder
+    if not problem_files:
         raise InputError("Expected at least one problem file, got none")
     cores = available_cores()
     if jobs is not None:
         jobs = check_positive_int("--jobs", jobs)
         if jobs > cores:
             log(f"note: --jobs {jobs} is more than the {cores} cores; using {cores}")
-    jobs = min(jobs or cores, cores, len(problems))
-    tasks = list(zip(problems, run_names(problems), strict=True))
-    with RunFolder(out, force, markers=BATCH_MARKERS) as run:
+    jobs = min(jobs or cores, cores, len(problem_files))
+    tasks = list(zip(problem_files, run_names(problem_files), strict=True))
+    with RunFolder(out, force, markers=BATCH_MARKERS, inputs=problem_files) as run:
         results = _run_dask(tasks, scheduler, log) if scheduler else _run_local(tasks, jobs, log)
         rows = {}
         for row, files in results:

@@ -39,7 +39,7 @@ def _cmd_solve(args, log) -> int:
     from .pipeline import run_problem
     from .report import accuracy_text
 
-    outcome = run_problem(Path(args.problem), args.out, log=log, force=args.force)
+    outcome = run_problem(Path(args.problem_file), args.out, log=log, force=args.force)
     print(f"Verdict: {outcome['verdict']}")
     print(accuracy_text(outcome["accuracy"]))
     return outcome["exit_code"]
@@ -54,7 +54,7 @@ def _cmd_verify(args, log) -> int:
 def _cmd_batch(args, log) -> int:
     from .batch import run_batch
 
-    return run_batch(args.problems, args.out, jobs=args.jobs, scheduler=args.scheduler,
+    return run_batch(args.problem_files, args.out, jobs=args.jobs, scheduler=args.scheduler,
                      force=args.force, log=log)["exit_code"]
 
 
@@ -110,7 +110,7 @@ def _add_learn_commands(command) -> None:
     """``solve``, ``verify`` and ``batch``."""
     p = command("solve", "learn a model from a TOML problem file, verify it, write a run folder",
                 _cmd_solve)
-    p.add_argument("problem", help="problem file (.toml, docs/problem_format.md)")
+    p.add_argument("problem_file", metavar="PROBLEM", help="problem file (.toml, docs/problem_format.md)")
     _out_options(p, "run folder")
     p = command("verify", "verify a model file independently", _cmd_verify)
     p.add_argument("model", help="model file (.json, seds-casadi/model@1 or @2)")
@@ -123,7 +123,7 @@ def _add_learn_commands(command) -> None:
     _out_options(p, "report folder (verify.json, report.md, report.html)")
     p = command("batch", "solve many problem files, one run folder each, plus a summary table",
                 _cmd_batch)
-    p.add_argument("problems", nargs="+", metavar="PROBLEM", help="problem files (.toml)")
+    p.add_argument("problem_files", nargs="+", metavar="PROBLEM", help="problem files (.toml)")
     _out_options(p, "batch folder")
     p.add_argument("--jobs", type=WORKERS, help="local worker processes (default: the cores)")
     p.add_argument("--scheduler", metavar="ADDRESS",

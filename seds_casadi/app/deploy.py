@@ -15,7 +15,7 @@ from ..core.fileio import write_json_atomic
 from ..core.versions import library_versions
 from ..model.gmm import GMM
 from .errors import EXIT_NOT_CERTIFIED, EXIT_OK, stage
-from .inputs import load_demos
+from .inputs import data_files, load_demos
 from .rundir import OutputFile, RunFolder
 
 EXPORT_FORMATS = ("matlab", "text", "yaml", "c", "casadi")
@@ -36,7 +36,7 @@ def cmd_import(args, log) -> int:
     from ..io.interchange import import_model
     from ..verification.certificate import is_certified
 
-    with OutputFile(args.out, args.force) as target:
+    with OutputFile(args.out, args.force, inputs=[args.file]) as target:
         with stage("input"):
             model = import_model(args.file, target=args.target)
         model.save(target.path)
@@ -57,7 +57,7 @@ def cmd_export(args, log) -> int:
     """``seds-casadi export MODEL.json --format F --out DIR [--name NAME] [--force]``."""
     from ..io.functions import check_name
 
-    with RunFolder(args.out, args.force, markers=EXPORT_MARKERS) as run:
+    with RunFolder(args.out, args.force, markers=EXPORT_MARKERS, inputs=[args.model]) as run:
         with stage("input"):
             model = GMM.load(args.model)
             name = check_name(args.name) if args.name else default_name(args.model)
@@ -97,7 +97,8 @@ def cmd_repair(args, log) -> int:
     from ..verification.repair import DEFAULT_MAX_CHANGE, repair
 
     certified = False
-    with RunFolder(args.out, args.force, markers=REPAIR_MARKERS) as run:
+    with RunFolder(args.out, args.force, markers=REPAIR_MARKERS,
+                   inputs=data_files(args.model, args.data)) as run:
         with stage("input"):
             model = GMM.load(args.model)
             demos = load_demos(args.data, model) if args.data else None

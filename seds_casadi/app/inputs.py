@@ -39,6 +39,19 @@ def load_demos(spec: str, model):
     return demos
 
 
+def data_files(model, data: str | None) -> list:
+    """The files a command that reads ``MODEL.json [--data SPEC]`` reads (for :class:`RunFolder`).
+
+    Parameters
+    ----------
+    model : str or Path
+        The model file.
+    data : str, optional
+        The ``--data`` spec; ``lasa:SHAPE`` names no file.
+    """
+    return [model] + ([data] if data and not data.startswith("lasa:") else [])
+
+
 def number(rule, convert=float):
     """An argparse ``type``: the text as ``convert`` of it, refused unless it meets ``rule``.
 

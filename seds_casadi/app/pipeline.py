@@ -134,7 +134,7 @@ def run_problem(problem_path: Path, out_dir, log=quiet, force: bool = False) -> 
         stage and ``seds_error_log`` the kept ``error.log``.
     """
     t_start = time.perf_counter()
-    with RunFolder(out_dir, force) as run:
+    with RunFolder(out_dir, force, inputs=[problem_path]) as run:
         with stage("input"):
             spec = parse_problem(problem_path)
             demos = load_problem_data(spec)

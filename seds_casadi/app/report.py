@@ -16,8 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..core.exceptions import InputError
-from ..core.fileio import jsonable, write_text_atomic
+from ..core.fileio import jsonable, write_json_atomic, write_text_atomic
 from ..core.versions import library_versions
 from ..verification.tolerances import TOLERANCES
 from ..verification.verdict import VerificationReport
@@ -285,8 +284,8 @@ def write_report(out_dir, model_or_field, verification: VerificationReport, demo
     dict of str to Path
         Keys ``"json"``, ``"markdown"``, ``"html"``.
     """
-    if not isinstance(verification, VerificationReport):
-        raise InputError(f"Expected a VerificationReport, got {type(verification).__name__}")
+    if not isinstance(verification, VerificationReport):  # a caller's bug, not bad input
+        raise TypeError(f"Expected a VerificationReport, got {type(verification).__name__}")
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     title = title or "Stability verification"
@@ -297,7 +296,7 @@ def write_report(out_dir, model_or_field, verification: VerificationReport, demo
     data["accuracy"] = jsonable(accuracy)
     data["error"] = error
     paths = {"json": out / "verify.json", "markdown": out / "report.md", "html": out / "report.html"}
-    write_text_atomic(paths["json"], (json.dumps(data, indent=1, allow_nan=False) + "\n").encode())
+    write_json_atomic(paths["json"], data)
     write_text_atomic(paths["markdown"], render_markdown(verification, title, training, accuracy).encode())
     figures = {}
     d = int(np.asarray(verification.attractor).shape[0])

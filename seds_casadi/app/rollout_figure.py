@@ -1,4 +1,4 @@
-"""The figure of ``seds-casadi simulate`` and :func:`seds_casadi.simulate.rollout`: rollouts
+"""The figure of ``seds-casadi simulate`` and :func:`seds_casadi.simulate.rollout.rollout`: rollouts
 over the field's streamlines, moving targets and pushes, and the distance to the target over
 time."""
 
@@ -11,7 +11,7 @@ from .plotting import PAIRS_3D, plot_paths_3d, plot_streamlines, trajectories_of
 
 
 def figure_rollouts(field, result, demos=None, extent=None, attractor=None) -> Figure:
-    """Rollouts of :func:`seds_casadi.simulate.rollout` with their target paths and pushes.
+    """Rollouts of :func:`seds_casadi.simulate.rollout.rollout` with their target paths and pushes.
 
     ``d = 2``: streamlines of ``field`` (at its own attractor) on one panel; ``d = 3``: 3-D axes
     and the three pairwise projections; ``d > 3``: the first two coordinates.  A panel below

@@ -26,7 +26,7 @@ RUN_MARKERS = ("solve.json", "verify.json")
 """Files that mark a folder as a run folder of seds-casadi."""
 
 
-def check_out(out, force: bool = False, markers=RUN_MARKERS) -> Path:
+def check_out(out, force: bool = False, markers=RUN_MARKERS, inputs=()) -> Path:
     """Validate an output folder before any work; return it as an absolute path.
 
     Parameters
@@ -37,16 +37,20 @@ def check_out(out, force: bool = False, markers=RUN_MARKERS) -> Path:
         Allow replacing a folder this tool wrote.
     markers : tuple of str
         The files that mark such a folder.
+    inputs : sequence of str or Path
+        The files the command reads; none may lie in ``out``, which is replaced whole.
 
     Raises
     ------
     InputError
-        Empty path, an existing file, or an existing non-empty folder that may not be replaced.
+        Empty path, an existing file, an existing non-empty folder that may not be replaced,
+        or a folder that holds an input.
     """
     if out is None or (isinstance(out, str) and not out.strip()):
         raise InputError(f"output folder: expected a folder path, got {out!r}")
     path = Path(os.path.abspath(out))
     shown = Path(out)
+    _refuse_inputs_inside(path, shown, inputs)
     if path.is_symlink() or path.exists():
         if not path.is_dir():
             raise InputError(f"output folder {shown}: expected a folder, got an existing file")
@@ -63,6 +67,16 @@ def check_out(out, force: bool = False, markers=RUN_MARKERS) -> Path:
     return path
 
 
+def _refuse_inputs_inside(path: Path, shown: Path, inputs) -> None:
+    real = Path(os.path.realpath(path))
+    for item in inputs:
+        source = Path(os.path.realpath(item))
+        if source == real or real in source.parents:
+            where = "is" if source == real else "holds"
+            raise InputError(f"output {shown}: {where} the input {item}, which replacing it would "
+                             "delete; write the output elsewhere")
+
+
 class RunFolder:
     """Context manager: ``with RunFolder(out) as run:`` write into ``run.path``; moved to ``out`` on success.
 
@@ -74,10 +88,12 @@ class RunFolder:
         Replace an existing run folder (see the module docstring).
     markers : tuple of str
         File names that mark a folder this tool may replace.
+    inputs : sequence of str or Path
+        The files the command reads (refused inside ``out``).
     """
 
-    def __init__(self, out, force: bool = False, markers=RUN_MARKERS):
-        self.out = check_out(out, force, markers)
+    def __init__(self, out, force: bool = False, markers=RUN_MARKERS, inputs=()):
+        self.out = check_out(out, force, markers, inputs)
         self.shown = Path(out)
         self.force, self.markers = force, markers
         self.path: Path | None = None
@@ -142,7 +158,7 @@ MODEL_FILE_MARKER = '"format": "seds-casadi/model@'
 """What marks a file as a model file of seds-casadi (the ones ``--force`` may replace)."""
 
 
-def check_out_file(out, force: bool = False) -> Path:
+def check_out_file(out, force: bool = False, inputs=()) -> Path:
     """Validate an output file path before any work; return it as an absolute path.
 
     Parameters
@@ -151,6 +167,8 @@ def check_out_file(out, force: bool = False) -> Path:
         The file.
     force : bool
         Allow replacing a model file of seds-casadi.
+    inputs : sequence of str or Path
+        The files the command reads; ``out`` may be none of them.
 
     Raises
     ------
@@ -161,6 +179,7 @@ def check_out_file(out, force: bool = False) -> Path:
     if out is None or (isinstance(out, str) and not out.strip()):
         raise InputError(f"output file: expected a file path, got {out!r}")
     path, shown = Path(os.path.abspath(out)), Path(out)
+    _refuse_inputs_inside(path, shown, inputs)
     if path.is_dir():
         raise InputError(f"output file {shown}: expected a file, got an existing folder")
     if path.exists():
@@ -193,10 +212,12 @@ class OutputFile:
         The file to write.
     force : bool
         Replace an existing model file of seds-casadi.
+    inputs : sequence of str or Path
+        The files the command reads (``out`` may be none of them).
     """
 
-    def __init__(self, out, force: bool = False):
-        self.out = check_out_file(out, force)
+    def __init__(self, out, force: bool = False, inputs=()):
+        self.out = check_out_file(out, force, inputs)
         self.shown = Path(out)
         self.force = force
         self.path: Path | None = None

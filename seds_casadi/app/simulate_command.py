@@ -9,12 +9,11 @@ from __future__ import annotations
 
 import csv
 import io
-import json
 
 import numpy as np
 
 from ..core.exceptions import InputError
-from ..core.fileio import jsonable, write_text_atomic
+from ..core.fileio import jsonable, write_json_atomic, write_text_atomic
 from ..core.versions import library_versions
 from .errors import EXIT_OK, stage
 
@@ -96,7 +95,8 @@ def cmd_simulate(args, log) -> int:
     from .rollout_figure import figure_rollouts
     from .rundir import RunFolder
 
-    with RunFolder(args.out, args.force, markers=SIMULATE_MARKERS) as run:
+    with RunFolder(args.out, args.force, markers=SIMULATE_MARKERS,
+                   inputs=[args.model, *([args.target_path] if args.target_path else [])]) as run:
         with stage("input"):
             model, starts, demos, target, pushes = _inputs(args)
             result = rollout(model, starts, attractor=target, pushes=pushes,
@@ -105,8 +105,7 @@ def cmd_simulate(args, log) -> int:
         with stage("report"):
             record = summary_record(args, starts, result)
             write_text_atomic(run.path / "rollouts.csv", rollouts_csv(result))
-            write_text_atomic(run.path / "simulate.json",
-                              json.dumps(record, indent=1, allow_nan=False) + "\n")
+            write_json_atomic(run.path / "simulate.json", record)
             fig = figure_rollouts(model, result, demos=demos, attractor=model.attractor)
             fig.savefig(run.path / "rollouts.png", dpi=90)
     for i, row in enumerate(record["rollouts"]):

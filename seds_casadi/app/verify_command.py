@@ -9,14 +9,14 @@ from ..model.gmm import GMM
 from ..verification.accuracy import accuracy
 from ..verification.verify import verify
 from .errors import EXIT_NOT_CERTIFIED, EXIT_OK, stage
-from .inputs import load_demos
+from .inputs import data_files, load_demos
 from .report import accuracy_text, write_report
 from .rundir import RunFolder
 
 
 def cmd_verify(args, log) -> int:
     """``seds-casadi verify MODEL.json [--data SPEC] [--margin M] [--lyapunov search] --out DIR``."""
-    with RunFolder(args.out, args.force) as run:
+    with RunFolder(args.out, args.force, inputs=data_files(args.model, args.data)) as run:
         with stage("input"):
             model = GMM.load(args.model)
             demos = load_demos(args.data, model) if args.data else None

@@ -7,5 +7,5 @@
 - :mod:`~seds_casadi.core.fileio`, :mod:`~seds_casadi.core.log`,
   :mod:`~seds_casadi.core.versions`: atomic files, progress lines, library versions.
 
-May import: the standard library and numpy only.
+May import: no package of seds_casadi (the standard library and numpy only).
 """

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from .exceptions import InputError
+from .params import Integer, check
 
 
 def as_array(name: str, value, ndim: int, shape_text: str) -> np.ndarray:
@@ -44,8 +45,4 @@ def check_positive_int(name: str, value, minimum: int = 1) -> int:
     minimum : int
         The smallest value accepted.
     """
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
-        raise InputError(f"Expected {name} as an integer >= {minimum}, got {value!r}")
-    if value < minimum:
-        raise InputError(f"Expected {name} >= {minimum}, got {value}")
-    return int(value)
+    return int(check(name, value, Integer(minimum)))

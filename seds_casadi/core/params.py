@@ -17,6 +17,7 @@ seds_casadi.core.exceptions.InputError: Expected margin as a finite number >= 0,
 from __future__ import annotations
 
 import math
+from abc import ABC, abstractmethod
 from dataclasses import dataclass
 
 import numpy as np
@@ -24,13 +25,14 @@ import numpy as np
 from .exceptions import InputError
 
 
-class Constraint:
+class Constraint(ABC):
     """One rule an option value may meet: :meth:`accepts` and the ``expected`` text."""
 
     expected = "a valid value"
 
+    @abstractmethod
     def accepts(self, value) -> bool:
-        raise NotImplementedError  # every constraint class defines it
+        """Whether ``value`` meets the rule."""
 
 
 def _is_int(value) -> bool:
@@ -43,10 +45,12 @@ def _is_real(value) -> bool:
 
 
 def _bounds_text(minimum, maximum, strict: bool = False) -> str:
-    low = "" if minimum is None else f" {'>' if strict else '>='} {minimum:g}"
-    if maximum is None:
-        return low
-    return f" in [{minimum:g}, {maximum:g}]" if minimum is not None else f" <= {maximum:g}"
+    """`` >= min``, `` > min`` (strict), `` <= max`` or `` in min..max`` (integers only)."""
+    if minimum is not None and maximum is not None:
+        return f" in {minimum}..{maximum}"
+    if maximum is not None:
+        return f" <= {maximum:g}"
+    return "" if minimum is None else f" {'>' if strict else '>='} {minimum:g}"
 
 
 @dataclass(frozen=True)
@@ -64,8 +68,6 @@ class Integer(Constraint):
 
     @property
     def expected(self) -> str:
-        if self.minimum is not None and self.maximum is not None:
-            return f"an integer in {self.minimum}..{self.maximum}"
         return "an integer" + _bounds_text(self.minimum, self.maximum)
 
     def accepts(self, value) -> bool:
@@ -126,6 +128,8 @@ class Options(Constraint):
     def accepts(self, value) -> bool:
         if isinstance(value, (bool, np.bool_)) and not isinstance(self.values[0], bool):
             return False  # True == 1: a bool is not the option 1
+        if _is_int(self.values[0]):
+            return _is_int(value) and value in self.values  # numpy integers too
         return isinstance(value, type(self.values[0])) and value in self.values
 
 
@@ -141,7 +145,7 @@ class OddInteger(Integer):
 
     @property
     def expected(self) -> str:
-        return f"an odd integer >= {self.minimum}"
+        return "an odd integer" + _bounds_text(self.minimum, self.maximum)
 
     def accepts(self, value) -> bool:
         return super().accepts(value) and value % 2 == 1
@@ -195,7 +199,7 @@ class IntegerRange(Constraint):
 
     @property
     def expected(self) -> str:
-        return f"(k_min, k_max) with {self.minimum} <= k_min <= k_max"
+        return f"[k_min, k_max] with {self.minimum} <= k_min <= k_max"
 
     def accepts(self, value) -> bool:
         return (isinstance(value, (tuple, list)) and len(value) == 2 and all(map(_is_int, value))
@@ -206,7 +210,7 @@ class IntegerRange(Constraint):
 class Vector(Constraint):
     """A non-empty list of finite numbers (a point)."""
 
-    expected = "a list of numbers"
+    expected = "a list of finite numbers"
 
     def accepts(self, value) -> bool:
         return (isinstance(value, (list, tuple)) and len(value) > 0

@@ -1,6 +1,7 @@
 """Solver status names: one table of outcomes for every solver (as cvxpy's ``settings.py``).
 
-Each solver's own return codes are mapped onto these in :mod:`seds_casadi.fit.solve`.
+Each solver's own return codes are mapped onto these by
+:data:`seds_casadi.nlp.solvers.STATUS_TABLE`.
 """
 
 from __future__ import annotations

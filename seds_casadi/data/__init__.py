@@ -7,5 +7,5 @@
 - :mod:`~seds_casadi.data.states`: the ``[x; v]`` states of second-order motions;
 - :mod:`~seds_casadi.data.synthetic`: demos with known answers.
 
-May import: :mod:`seds_casadi.core`, :mod:`seds_casadi.model.gmm`.
+May import: :mod:`seds_casadi.core`, :mod:`seds_casadi.model`.
 """

@@ -154,6 +154,11 @@ class Demos:
         """Pooled velocities, shape (n_samples, n_dims)."""
         return np.vstack([demo.velocities for demo in self.demos])
 
+    @property
+    def longest_duration(self) -> float:
+        """The longest demo's duration (its last time minus its first)."""
+        return max(float(demo.times[-1] - demo.times[0]) for demo in self.demos)
+
     def select(self, indices) -> Demos:
         """The demos at ``indices`` (for train / test splits)."""
         try:
@@ -231,11 +236,17 @@ def warn_far_endpoints(demos: Demos, given: bool, source: str) -> None:
         "[data] of the problem file", DataWarning, stacklevel=4)
 
 
-def origin_attractor(X: np.ndarray) -> np.ndarray:
+def origin_attractor(X: np.ndarray, stacklevel: int = 1) -> np.ndarray:
     """The origin as the attractor for pooled positions ``X`` (n, d) when none is given.
 
     Warns (:class:`DataWarning`) when no sample lies within ``ENDPOINT_SPREAD_REL`` of the
     data extent from the origin: then the data do not end there.
+
+    Parameters
+    ----------
+    X : ndarray, shape (n_samples, n_dims)
+    stacklevel : int
+        The frame the warning points at: 1 is the direct caller, 2 its caller, ...
     """
     nearest = float(np.min(np.linalg.norm(X, axis=1)))
     extent = _extent(X)
@@ -244,5 +255,5 @@ def origin_attractor(X: np.ndarray) -> np.ndarray:
             f"no attractor given, so the origin is used, but the data do not end there: the nearest "
             f"sample is {nearest / extent:.2g} of the data extent away (more than "
             f"{ENDPOINT_SPREAD_REL:g}); pass attractor= or a Demos with its target",
-            DataWarning, stacklevel=3)
+            DataWarning, stacklevel=stacklevel + 1)
     return np.zeros(X.shape[1])

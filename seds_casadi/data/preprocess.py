@@ -10,9 +10,10 @@ import numpy as np
 
 from ..core.checks import check_positive_int
 from ..core.exceptions import InputError
+from ..core.params import Nothing, Options, Real, check
 from ..model.gmm import check_order
 from .demos import Demo, Demos
-from .states import state_demos
+from .states import accelerations, state_demos
 
 VELOCITY_METHODS = ("finite-difference", "savgol")
 DEFAULT_SAVGOL_ORDER = 3
@@ -63,8 +64,7 @@ def preprocess(demos: Demos, subsample: int = 1, trim_speed: float | None = None
     """
     motion_order = check_order(motion_order, "motion_order")
     subsample = check_positive_int("subsample", subsample)
-    if trim_speed is not None and not (np.isfinite(trim_speed) and trim_speed >= 0):
-        raise InputError(f"Expected trim_speed >= 0, got {trim_speed!r}")
+    check("trim_speed", trim_speed, (Real(0), Nothing()))
     window, order = _check_velocity_options(velocity, window, order)
     if motion_order == 2 and velocity == "savgol" and order < 2:
         raise InputError(f"Expected a Savitzky-Golay order >= 2 for accelerations (motion order 2), "
@@ -121,7 +121,7 @@ def _preprocess_demo(demo: Demo, steps: _Steps, label: str, target) -> tuple[Dem
 def _accelerate(demo: Demo, velocity: str | None, window, order) -> np.ndarray:
     """Accelerations (n_steps, d) of a full-rate demo by the configured differentiation."""
     if velocity != "savgol":
-        return np.gradient(demo.velocities, demo.times, axis=0)
+        return accelerations(demo)
     from scipy.signal import savgol_filter
 
     step = float(np.mean(np.diff(demo.times)))
@@ -129,8 +129,7 @@ def _accelerate(demo: Demo, velocity: str | None, window, order) -> np.ndarray:
 
 
 def _check_velocity_options(velocity, window, order) -> tuple[int | None, int | None]:
-    if velocity is not None and velocity not in VELOCITY_METHODS:
-        raise InputError(f"Expected velocity 'finite-difference' or 'savgol', got {velocity!r}")
+    check("velocity", velocity, (Options(VELOCITY_METHODS), Nothing()))
     if velocity != "savgol":
         if window is not None or order is not None:
             raise InputError(f"Expected window and order only with velocity 'savgol', got velocity "

@@ -58,7 +58,7 @@ def curl_field(X, target, rate: float = 1.0, max_angle: float = 1.2, radius: flo
     Parameters
     ----------
     X : ndarray, shape (n_samples, n_dims)
-    target : array_like, shape (2,)
+    target : array_like, shape (n_dims,)
     rate : float
         Speed of approach (1/time).
     max_angle : float
@@ -95,9 +95,12 @@ def synthetic_nonlinear(starts, target=None, dt: float = 0.01, n_steps: int = 40
     n_steps : int
         Samples per demo.
     noise : float
-        Standard deviation of the position noise.
+        Standard deviation of Gaussian noise added to the velocities (the positions stay on the
+        integrated path).
     random_state : int, optional
         Seed of the noise.
+    **field_kwargs
+        Passed to :func:`curl_field` (``rate``, ``max_angle``, ``radius``).
     """
     starts = as_array("starts", starts, 2, "(n_demos, n_dims)")
     target = np.zeros(starts.shape[1]) if target is None else as_array("target", target, 1, "(n_dims,)")
@@ -151,9 +154,10 @@ def synthetic_loop(n_demos: int = 5, duration: float = 3.0, n_steps: int = 301,
     radius : float
         Loop radius.
     spread : float
-        How far the demos' starts differ.
+        Relative spread of each demo's ``advance`` and ``radius``, and the standard deviation
+        of its rotation (radians).
     random_state : int, optional
-        Seed of the starts.
+        Seed of the spread and of the noise.
 
     Returns
     -------

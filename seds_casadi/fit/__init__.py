@@ -14,6 +14,6 @@ second-order motions, the estimator and the baselines.
 - :mod:`~seds_casadi.fit.estimator`: :class:`~seds_casadi.fit.estimator.SEDS`;
 - :mod:`~seds_casadi.fit.baselines`: GPR, a baseline with no certificate.
 
-May import: :mod:`seds_casadi.core`, :mod:`seds_casadi.model.gmm`, :mod:`seds_casadi.data.demos`,
-:mod:`seds_casadi.simulate.rollout`, :mod:`seds_casadi.nlp`, :mod:`seds_casadi.verification`.
+May import: :mod:`seds_casadi.core`, :mod:`seds_casadi.model`, :mod:`seds_casadi.data`,
+:mod:`seds_casadi.simulate`, :mod:`seds_casadi.nlp`, :mod:`seds_casadi.verification`.
 """

@@ -28,9 +28,7 @@ from ..core.params import (
 from ..model.encodings import ENCODING_CHOICES
 from ..model.gmm import ORDER_RULE
 from ..nlp.layout import OBJECTIVES
-from ..nlp.objectives import check_density_weight
-from ..nlp.problem import DEFAULT_MARGIN
-from ..nlp.solvers import SOLVERS
+from ..nlp.settings import DEFAULT_MARGIN, SOLVERS, check_density_weight
 from .initial import DEFAULT_REG_COVAR, INITIAL_GUESSES
 
 SEED_MAX = 2**32 - 1
@@ -61,6 +59,16 @@ CONSTRAINTS = {
     "order": ORDER_RULE,
 }
 """Each option of :class:`FitConfig` and what it accepts."""
+
+
+def seeds_in_range(seed: int, n_starts: int) -> bool:
+    """Whether the seeds of the starts (``seed``, ``seed + 1``, ...) are valid EM seeds.
+
+    Parameters
+    ----------
+    seed, n_starts : int
+    """
+    return seed + n_starts - 1 <= SEED_MAX
 
 
 @dataclass(frozen=True)
@@ -127,7 +135,7 @@ class FitConfig:
     def __post_init__(self):
         for name, rule in CONSTRAINTS.items():
             check(name, getattr(self, name), rule)
-        if self.seed + self.n_starts - 1 > SEED_MAX:
+        if not seeds_in_range(self.seed, self.n_starts):
             raise InputError(f"Expected seed + n_starts - 1 <= {SEED_MAX} (2**32 - 1; start s uses "
                              f"seed + s), got seed {self.seed} with n_starts {self.n_starts}")
         if self.density_weight is not None:

@@ -17,9 +17,9 @@ from ..core.log import progress, quiet
 from ..core.params import Boolean, Integer, IntegerRange, Options, validate
 from ..data.demos import Demos, check_samples, origin_attractor
 from ..data.states import state_inputs
-from ..nlp.problem import DEFAULT_MARGIN
+from ..nlp.settings import DEFAULT_MARGIN
 from ..verification.verify import verify
-from .config import SEED_MAX, FitConfig
+from .config import CONSTRAINTS, SEED_MAX, FitConfig, seeds_in_range
 from .initial import DEFAULT_REG_COVAR
 from .learn import learn
 
@@ -76,7 +76,7 @@ class SEDS:
         states ``(n, 2 d)``.  A matrix ``lyapunov`` is in user units.
     density_weight : float, optional
         ``objective="mse"`` only: weight of the density term that gives eq. 21 a minimum
-        (None: :data:`~seds_casadi.nlp.problem.DEFAULT_DENSITY_WEIGHT`; 0: eq. 21 alone).
+        (None: :data:`~seds_casadi.nlp.settings.DEFAULT_DENSITY_WEIGHT`; 0: eq. 21 alone).
     reg_covar : float
         EM's covariance floor, relative to the data variance.
 
@@ -150,6 +150,10 @@ class SEDS:
         """Validate every constructor parameter and return the fit's :class:`FitConfig`; each
         problem is one :class:`InputError`."""
         validate(self.get_params(), _ESTIMATOR_CONSTRAINTS)
+        if isinstance(self.n_starts, int) and not seeds_in_range(self.random_state, self.n_starts):
+            raise InputError(f"Expected random_state + n_starts - 1 <= {SEED_MAX} (2**32 - 1; start s "
+                             f"uses random_state + s), got random_state {self.random_state} with "
+                             f"n_starts {self.n_starts}")
         if self.order == 2 and self.warm_start:
             raise InputError("Expected warm_start=False with order=2: a warm start from a "
                              "second-order model is not supported")
@@ -223,7 +227,7 @@ def _differs(default, value) -> bool:
 _ESTIMATOR_CONSTRAINTS = {
     "n_components": (Integer(1), Options(("bic",))),
     "k_range": IntegerRange(1),
-    "random_state": Integer(0, SEED_MAX),
+    "random_state": CONSTRAINTS["seed"],
     "require_certified": Boolean(),
     "verbose": Boolean(),
     "warm_start": Boolean(),
@@ -247,7 +251,8 @@ def _fit_inputs(X, Xd, attractor, order: int):
     if Xd is None:
         raise InputError("Expected Xd (velocities; [v; a] for order 2) with X, or a Demos "
                          "container")
-    X, Xd, _ = check_samples(X, Xd)
-    attractor = origin_attractor(X) if attractor is None else attractor
+    if attractor is None:
+        X, Xd, _ = check_samples(X, Xd)
+        attractor = origin_attractor(X, stacklevel=3)  # SEDS.fit's caller
     X, Xd, attractor = check_samples(X, Xd, attractor)
     return X, Xd, attractor, demos

@@ -13,7 +13,16 @@ from ..core.exceptions import InputError
 from ..core.params import Options, Real, check
 from ..data.demos import check_samples
 from ..model.gmm import GMM
-from ..model.lyapunov import check_metric, is_identity, normalize_metric, project_component, rate_bounds
+from ..model.lyapunov import (
+    check_metric,
+    is_identity,
+    normalize_metric,
+    project_component,
+    rate_bounds,
+    start_headroom,
+)
+from ..nlp.scaling import Scaling
+from ..nlp.settings import DEFAULT_DELTA
 from .criteria import bic
 
 DEFAULT_REG_COVAR = 1e-6  # relative to the data variance, see fit_em
@@ -352,6 +361,21 @@ def from_model(model: GMM, attractor, margin: float = 0.0, headroom: float = 0.0
             "rates_before": lam.tolist(), "required_rate": rate, "message": message}
     meta = dict(model.meta, initial_guess="model", margin=float(margin))
     return GMM(model.priors, means, cov, target, meta, P), note
+
+
+def start_headroom_for(X, Xd, attractor, P: np.ndarray, delta: float = DEFAULT_DELTA) -> float:
+    """The headroom (1/time, user units) that keeps a start's minors at least twice the solver's
+    floor ``delta``: :func:`~seds_casadi.model.lyapunov.start_headroom` over the data's rate.
+
+    Parameters
+    ----------
+    X, Xd : ndarray, shape (n_samples, n_dims)
+    attractor : ndarray, shape (n_dims,)
+    P : ndarray, shape (n_dims, n_dims)
+    delta : float
+        The solver's minor floor (scaled units).
+    """
+    return start_headroom(delta, P) / Scaling.from_data(X, Xd, attractor).rate
 
 
 def feasible_start(em: GMM, X, Xd, attractor, margin: float, P: np.ndarray, headroom: float,

@@ -14,9 +14,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..core.params import check
 from ..data.demos import check_samples
 from ..model.linalg import lower_from_vec, np_zeros, ntri, tril_index
 from ..model.lyapunov import check_metric, condition_number, fraction_away, metric_floor, normalize_metric
+from .config import CONSTRAINTS
 
 SURROGATE_SHARPNESS = 10.0
 """``beta`` of the surrogate ``softplus(beta c) / beta`` of the step ``[c > 0]``, where ``c`` is
@@ -161,6 +163,8 @@ def plan_metric(lyapunov, lyapunov_solve: str, X, Xd, attractor, seed: int = 0) 
     seed : int
         Seed of :func:`metric_from_data`.
     """
+    check("lyapunov", lyapunov, CONSTRAINTS["lyapunov"])
+    check("lyapunov_solve", lyapunov_solve, CONSTRAINTS["lyapunov_solve"])
     d = np.asarray(X).shape[1]
     if isinstance(lyapunov, str) and lyapunov == "identity":
         return identity_plan(d)

@@ -22,12 +22,10 @@ import numpy as np
 from ..core.exceptions import InputError, SolverError, SolverWarning
 from ..core.log import quiet
 from ..core.status import OPTIMAL, START_FAILED
-from ..model.lyapunov import start_headroom
-from ..nlp.problem import DEFAULT_DELTA, build_problem
-from ..nlp.scaling import Scaling
+from ..nlp.problem import build_problem
 from ..verification.certificate import is_certified
 from .config import FitConfig
-from .initial import feasible_start, fit_em
+from .initial import feasible_start, fit_em, start_headroom_for
 from .metric import MetricPlan
 from .parallel import run_tasks
 from .result import SolveResult
@@ -208,7 +206,7 @@ def run_start(task: StartTask) -> tuple[SolveResult | None, str | None]:
     try:
         em = fit_em(X, Xd, task.n_components, attractor=task.attractor, random_state=task.seed,
                     reg_covar=c.reg_covar)
-        headroom = start_headroom(DEFAULT_DELTA, task.P) / Scaling.from_data(X, Xd, task.attractor).rate
+        headroom = start_headroom_for(X, Xd, task.attractor, task.P)
         initial = feasible_start(em, X, Xd, task.attractor, c.margin, task.P, headroom,
                                  c.initial_guess)
         with warnings.catch_warnings():

@@ -11,12 +11,12 @@ from pathlib import Path
 from ..core.fileio import jsonable, write_text_atomic
 from ..core.versions import library_versions
 from ..model.gmm import GMM
-from ..nlp.problem import DEFAULT_MARGIN
+from ..nlp.settings import DEFAULT_MARGIN
 
 
 @dataclass
 class SolveResult:
-    """Outcome of :func:`solve` (all values JSON-ready through :meth:`to_dict`).
+    """Outcome of :func:`~seds_casadi.fit.solve.solve` (all values JSON-ready through :meth:`to_dict`).
 
     Parameters
     ----------

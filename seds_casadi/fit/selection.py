@@ -71,9 +71,16 @@ def plan_fit(config: FitConfig, n_samples: int, n_dims: int,
     ------
     InputError
         Neither or both of ``n_components`` and ``k_range`` (without a warm start), a ``K``
-        above the number of samples, or no ``K`` of the range that fits them.
+        above the number of samples, no ``K`` of the range that fits them, or an
+        ``init_model`` that is no GMM of the data's dimension.
     """
     if init_model is not None:
+        if not isinstance(init_model, GMM) or init_model.n_dims != n_dims:
+            raise InputError(f"Expected init_model as a GMM with n_dims={n_dims} like the data, "
+                             f"got {init_model!r:.80}")
+        if init_model.n_components > n_samples:
+            raise InputError(f"Expected the initial model's K = {init_model.n_components} at most "
+                             f"the {n_samples} samples")
         return FitPlan("warm", (init_model.n_components,))
     if (config.n_components is None) == (config.k_range is None):
         raise InputError("Expected exactly one of n_components and k_range, got "

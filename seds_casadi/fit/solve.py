@@ -40,12 +40,13 @@ from ..nlp.parametrize import (
     residual_covariances,
     theta_from_model,
 )
-from ..nlp.problem import DEFAULT_DELTA, DEFAULT_MARGIN, SEDSProblem, build_problem
+from ..nlp.problem import SEDSProblem, build_problem
+from ..nlp.settings import DEFAULT_MARGIN
 from ..nlp.solvers import map_status
 from ..verification.certificate import is_certified
 from .result import SolveResult, ipopt_timing, iteration_history
 
-__all__ = ["DEFAULT_DELTA", "DEFAULT_MARGIN", "SolverWarning", "certificate", "solve"]
+__all__ = ["certificate", "solve"]
 
 def certificate(model: GMM, margin: float) -> dict:
     """The verification module's certificate plus the numbers solve.json reports.

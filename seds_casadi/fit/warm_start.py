@@ -9,16 +9,13 @@ from pathlib import Path
 
 import numpy as np
 
-from ..core.exceptions import InputError, SolverWarning
+from ..core.exceptions import SolverWarning
 from ..core.log import quiet
 from ..core.status import OPTIMAL
 from ..model.gmm import GMM
-from ..model.lyapunov import start_headroom
-from ..nlp.problem import DEFAULT_DELTA
-from ..nlp.scaling import Scaling
 from ..verification.certificate import is_certified
 from .config import FitConfig
-from .initial import from_model
+from .initial import from_model, start_headroom_for
 from .metric import MetricPlan, plan_metric
 from .multistart import FitOutcome, StartRecord, config_problem, copy_logs
 from .solve import solve
@@ -50,15 +47,10 @@ def warm_start_fit(X, Xd, attractor, init_model: GMM, config: FitConfig, *, log=
     FitOutcome
     """
     t0 = time.perf_counter()
-    if not isinstance(init_model, GMM) or init_model.n_dims != X.shape[1]:
-        raise InputError(f"Expected init_model as a GMM with n_dims={X.shape[1]} like the data, "
-                         f"got {init_model!r:.80}")
-    K, d = init_model.n_components, X.shape[1]
-    if K > X.shape[0]:
-        raise InputError(f"Expected the initial model's K = {K} at most the {X.shape[0]} samples")
+    K, d = init_model.n_components, X.shape[1]  # checked by selection.plan_fit
     plan = plan_metric(config.lyapunov, config.lyapunov_solve, X, Xd, attractor)
     P = _start_metric(init_model, plan)
-    headroom = start_headroom(DEFAULT_DELTA, P) / Scaling.from_data(X, Xd, attractor).rate
+    headroom = start_headroom_for(X, Xd, attractor, P)
     initial, note = from_model(init_model, attractor, config.margin, headroom, P)
     log(f"warm start from the previous model (K={K}): {note['message']}")
     t_build = time.perf_counter()

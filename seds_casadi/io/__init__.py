@@ -6,5 +6,7 @@ CasADi Functions.
 - :mod:`~seds_casadi.io.functions`: a model as a CasADi Function, ``.casadi`` files;
 - :mod:`~seds_casadi.io.codegen`: generated C with plain wrappers for controllers.
 
-May import every package but :mod:`seds_casadi.app`.
+May import: :mod:`seds_casadi.core`, :mod:`seds_casadi.model`, :mod:`seds_casadi.data`,
+:mod:`seds_casadi.simulate`, :mod:`seds_casadi.nlp`, :mod:`seds_casadi.verification`,
+:mod:`seds_casadi.fit`.
 """

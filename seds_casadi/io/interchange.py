@@ -155,7 +155,7 @@ def read_mat(path, target=None) -> GMM:
     path = Path(path)
     try:
         data = scipy.io.loadmat(str(path), squeeze_me=False)
-    except NotImplementedError:
+    except NotImplementedError:  # scipy's answer to a v7.3 (HDF5) file
         raise InputError(f"{path}: a MATLAB v7.3 (HDF5) file; save it with save(..., '-v7')") from None
     except (OSError, ValueError, TypeError, MatReadError) as exc:
         raise InputError(f"{path}: expected a MATLAB .mat file, got unreadable content ({exc})") from None

@@ -33,10 +33,10 @@ from ..data.demos import Demos
 from ..data.files import load_csv, load_npz
 from ..data.lasa import load_lasa
 from ..data.preprocess import VELOCITY_METHODS, preprocess
-from ..fit.config import CONSTRAINTS, SEED_MAX, FitConfig
+from ..fit.config import CONSTRAINTS, SEED_MAX, FitConfig, seeds_in_range
 from ..model.gmm import GMM
 from ..nlp.layout import OBJECTIVES
-from ..nlp.problem import DEFAULT_MARGIN
+from ..nlp.settings import DEFAULT_MARGIN
 
 OBJECTIVE_KINDS = ("em", *OBJECTIVES)
 DATA_SOURCES = ("lasa", "npz", "csv")
@@ -281,7 +281,7 @@ def _check_objective(spec: ProblemSpec) -> None:
 
 def _check_seed(spec: ProblemSpec) -> None:
     model = spec["model"]
-    if model["seed"] + model["n_starts"] - 1 > SEED_MAX:
+    if not seeds_in_range(model["seed"], model["n_starts"]):
         raise ProblemFileError(
             f"{spec.path}: [model] seed: expected seed + n_starts - 1 <= {SEED_MAX} (start s uses "
             f"seed + s), got seed {model['seed']} with n_starts {model['n_starts']}"

@@ -109,13 +109,6 @@ def resolve_encoding(encoding: str, d: int) -> str:
     return encoding
 
 
-def encoded_size(encoding: str, d: int) -> int:
-    """Entries of ``theta`` per ``A_k``: ``d^2`` for both encodings."""
-    if encoding not in ENCODINGS:
-        raise InputError(f"Expected encoding in {ENCODINGS}, got {encoding!r}")
-    return d * d
-
-
 def a_matrix(v, d: int, encoding: str, margin, delta, zeros, P=None):
     """``A_k`` from its block of ``theta`` (numpy or CasADi); ``P = None`` is the identity.
 

@@ -9,7 +9,8 @@
   natural parameters, structured gradients and exact Hessians of the Lagrangian;
 - :mod:`~seds_casadi.nlp.jit`: compiled per-sample kernels;
 - :mod:`~seds_casadi.nlp.problem`, :mod:`~seds_casadi.nlp.solvers`: the NLP built once per
-  structure, and its solvers.
+  structure, and its solvers;
+- :mod:`~seds_casadi.nlp.settings`: the option names and defaults, without casadi.
 
-May import: :mod:`seds_casadi.core`, :mod:`seds_casadi.model.gmm`, casadi.
+May import: :mod:`seds_casadi.core`, :mod:`seds_casadi.model` (and casadi).
 """

@@ -39,6 +39,7 @@ from ..model.linalg import cholesky, lower_from_vec, lower_inverse
 from ..model.lyapunov import metric_floor
 from .gmr import gmr_expression
 from .layout import OBJECTIVES, Layout
+from .settings import check_density_weight
 
 DIRECTION_EPS = 1e-6  # velocity units of the data it is applied to (scaled: ~1e-6 of RMS speed)
 _LOG2PI = math.log(2.0 * math.pi)
@@ -172,20 +173,6 @@ def _log_gating_density(comps: list, x):
     """``log sum_k pi_k N(x; mu_k, Sigma_x,k)`` from the packed terms."""
     logs = [c["cx"] - 0.5 * ca.sumsqr(c["cxinv"] @ (x - c["mu"])) for c in comps]
     return ca.logsumexp(ca.vertcat(*logs)) if len(logs) > 1 else logs[0]
-
-
-def check_density_weight(objective: str, density_weight: float) -> float:
-    """``density_weight`` as a float ``>= 0``; only the MSE objective takes a positive one."""
-    try:
-        w = float(density_weight)
-    except (TypeError, ValueError):
-        raise InputError(f"Expected density_weight as a number >= 0, got {density_weight!r}") from None
-    if not (np.isfinite(w) and w >= 0):
-        raise InputError(f"Expected density_weight >= 0, got {density_weight!r}")
-    if w > 0 and objective != "mse":
-        raise InputError(f"Expected density_weight = 0 for objective {objective!r} (the density "
-                         f"term belongs to 'mse'), got {w}")
-    return w
 
 
 def sample_function(layout: Layout, objective: str, density_weight: float = 0.0) -> ca.Function:

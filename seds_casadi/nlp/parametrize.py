@@ -1,6 +1,7 @@
 """Decision vector ``theta`` <-> GMM: the maps between a model and the NLP's variables.
 
-Per component ``k`` (all in scaled units, see :class:`Scaling`) the model is written as
+Per component ``k`` (all in scaled units, see :class:`~seds_casadi.nlp.scaling.Scaling`) the
+model is written as
 
 - priors ``pi = softmax(w)`` with the last logit fixed at 0 (``K - 1`` free logits);
 - ``mu_x`` free (``d`` values);

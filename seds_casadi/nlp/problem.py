@@ -19,35 +19,18 @@ from ..core.exceptions import InputError
 from ..model.encodings import resolve_encoding
 from .lagrangian import ObjectiveGraph, likelihood_graph, mse_graph, stability_symbols, structured_hessian
 from .layout import OBJECTIVES, P_ROLES, Layout, ParameterVector
-from .objectives import check_density_weight, component_terms, constraint_bounds, sample_function
+from .objectives import component_terms, constraint_bounds, sample_function
 from .scaling import Scaling
-from .solvers import SOLVERS, BuiltSolver, build_solver
+from .settings import (
+    DEFAULT_COV_FLOOR,
+    DEFAULT_DELTA,
+    DEFAULT_DENSITY_WEIGHT,
+    DEFAULT_MARGIN,
+    SOLVERS,
+    check_density_weight,
+)
+from .solvers import BuiltSolver, build_solver
 
-DEFAULT_MARGIN = 1e-3
-"""Default stability margin ``m`` of ``Vdot <= -m V`` per component in user units (1/time);
-with ``P = I``, ``-lambda_max(A_k + A_k^T)``.
-
-Small on purpose: it only has to keep certificates away from the boundary where
-round-off decides (LASA rates are ~0.1-10 1/s); a larger margin trades accuracy for speed.
-"""
-DEFAULT_DELTA = 1e-8
-"""Floor of the Sylvester minors of ``-(P A + A^T P) - margin P``, scaled units (rate^j)."""
-DEFAULT_COV_FLOOR = 1e-4
-"""Covariance floor added to ``L L^T`` (scaled units, i.e. relative to the data variance).
-
-A standard deviation of 1% of the RMS distance or speed.  With 1e-6 the joint covariances
-of LASA fits reached condition numbers of 1e13 (Angle, CShape, Sine at K = 4..10), which
-makes a model file nearly useless as a density; the likelihood is unbounded without a floor.
-"""
-DEFAULT_DENSITY_WEIGHT = 1e-3
-"""Weight of the MSE objective's density term (scaled units, where both terms are ~1).
-
-Eq. 21 alone often has no minimum inside the parameter space: sharper gating keeps lowering
-it, so the covariances shrink toward the floor and the means drift while the objective falls
-ever more slowly (LASA Sine, K = 6: the smallest covariance eigenvalue went 1.37, 0.86, 0.72,
-0.62 at 250, 500, 1000, 2000 iterations, never "optimal").  A weak density term of the
-positions gives the NLP an attained minimum; 0 is the paper's eq. 21 alone.
-"""
 RATE_BOUND = 1e3
 """Bound on the entries of ``A_k`` (scaled units, where the data's typical rate is ~1).
 

@@ -9,7 +9,6 @@ import numpy as np
 from ..model.gmm import GMM
 
 
-# ------------------------------------------------------------------------ scaling
 @dataclass(frozen=True)
 class Scaling:
     """Positions ``(x - center) / pos``, velocities ``xd / vel``: one scalar each.

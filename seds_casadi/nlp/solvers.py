@@ -18,15 +18,9 @@ import numpy as np
 
 from ..core.exceptions import InputError
 from ..core.status import INFEASIBLE, OPTIMAL, OPTIMAL_INACCURATE, SOLVER_ERROR, USER_LIMIT
+from .settings import HESSIANS
 
-SOLVERS = ("ipopt", "ipopt-lbfgs", "sqp")
 PROGRESS_INTERVAL_S = 1.0  # a long solve logs one line this often (iteration, objective, violation)
-HESSIANS = ("exact", "gauss-newton")
-"""Solver option ``hessian``: ``"exact"`` (default) or, for MSE, ``"gauss-newton"``: PSD in
-the residual part and no cheaper per iteration (both come from the same natural-parameter
-products), it ends at "acceptable" accuracy on small synthetic problems and reached worse
-local minima on LASA CShape and Sine (docs/theory.md section 5)."""
-
 STATUS_TABLE = {  # the solver's return_status -> core.status
     # Ipopt (ApplicationReturnStatus as CasADi spells it)
     "Solve_Succeeded": OPTIMAL,

@@ -8,5 +8,5 @@
 - :mod:`~seds_casadi.simulate.motion`: moving targets, pushes, a velocity limit;
 - :mod:`~seds_casadi.simulate.states`: second-order rollouts from ``(x0, v0)``.
 
-May import: :mod:`seds_casadi.core`, :mod:`seds_casadi.model.gmm`.
+May import: :mod:`seds_casadi.core`, :mod:`seds_casadi.model`.
 """

@@ -1,6 +1,6 @@
 """What a controller meets during a rollout: a moving target, pushes, a velocity limit.
 
-Used by :func:`seds_casadi.simulate.rollout`:
+Used by :func:`~seds_casadi.simulate.rollout.rollout`:
 
 - a **target** is fixed (an array), a function of time, or a sampled path
   (:class:`TargetPath`, linear between samples, held after the last); the learned field is
@@ -70,7 +70,7 @@ class TargetPath:
 
 @dataclass(frozen=True)
 class Target:
-    """A target as :func:`~seds_casadi.simulate.rollout` uses it.
+    """A target as :func:`~seds_casadi.simulate.rollout.rollout` uses it.
 
     Attributes
     ----------

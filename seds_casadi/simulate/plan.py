@@ -14,7 +14,7 @@ from .motion import Target
 
 @dataclass
 class RolloutResult:
-    """Outcome of :func:`rollout`.
+    """Outcome of :func:`~seds_casadi.simulate.rollout.rollout`.
 
     Attributes
     ----------

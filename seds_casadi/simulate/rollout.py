@@ -58,6 +58,29 @@ def auto_settings(field, starts: np.ndarray, attractor: np.ndarray) -> tuple[flo
     return dt, max_time
 
 
+def budgeted_settings(field, starts: np.ndarray, attractor: np.ndarray, max_time: float | None,
+                      max_steps: int) -> tuple[float, float]:
+    """:func:`auto_settings` with the horizon ``max_time`` if given, the step widened so that a
+    rollout takes at most ``max_steps`` steps.
+
+    Parameters
+    ----------
+    field : callable
+    starts : ndarray, shape (n_starts, n_dims)
+    attractor : ndarray, shape (n_dims,)
+    max_time : float, optional
+        The horizon; default :func:`auto_settings`'.
+    max_steps : int
+
+    Returns
+    -------
+    dt, max_time : float
+    """
+    dt, auto_time = auto_settings(field, starts, attractor)
+    max_time = auto_time if max_time is None else max_time
+    return max(dt, max_time / max_steps), max_time
+
+
 STOP_RULES = ("arrival", "horizon")
 """``"arrival"``: a rollout stops once it is within ``tol`` of the target after the settle
 time; ``"horizon"``: every rollout runs to ``max_time`` (a controller that keeps running) and
@@ -75,7 +98,7 @@ def rollout(field, starts, *, attractor, dt: float | None = None, max_time: floa
     Parameters
     ----------
     field : GMM or callable
-        ``f(X: (n, d)) -> (n, d)``; a GMM is evaluated through :class:`GMRField`.
+        ``f(X: (n, d)) -> (n, d)``; a GMM is evaluated through :class:`~seds_casadi.simulate.field.GMRField`.
     starts : array_like, shape (n_starts, n_dims)
     attractor : array_like (n_dims,), callable ``t -> (n_dims,)``, or TargetPath
         The target.  A moving one (callable or :class:`~seds_casadi.simulate.motion.TargetPath`)

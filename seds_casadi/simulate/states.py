@@ -21,12 +21,12 @@ def rollout_states(model, x0, v0=None, **rollout_options):
     v0 : array_like, shape (n_starts, d), optional
         Default zero (starting at rest).
     **rollout_options
-        Passed to :func:`seds_casadi.simulate.rollout` (``dt``, ``max_time``, ...).
+        Passed to :func:`~seds_casadi.simulate.rollout.rollout` (``dt``, ``max_time``, ...).
 
     Returns
     -------
     RolloutResult
-        State trajectories (n_steps_i, 2 d); :func:`positions` reads their positions.
+        State trajectories (n_steps_i, 2 d); :func:`~seds_casadi.data.states.positions` reads their positions.
     """
     if model.n_dims % 2:
         raise InputError(f"Expected a second-order model (even state dimension), got n_dims = "

@@ -10,7 +10,7 @@
 - :mod:`~seds_casadi.verification.metric_search`: a certifying ``P`` for a given model;
 - :mod:`~seds_casadi.verification.repair`: the nearest model that meets Theorem 1.
 
-May import: :mod:`seds_casadi.core`, :mod:`seds_casadi.model.gmm`, :mod:`seds_casadi.data.demos`,
-:mod:`seds_casadi.simulate.rollout`.  Never :mod:`seds_casadi.nlp`: the verification does not read the
+May import: :mod:`seds_casadi.core`, :mod:`seds_casadi.model`, :mod:`seds_casadi.data`,
+:mod:`seds_casadi.simulate`.  Never :mod:`seds_casadi.nlp`: the verification does not read the
 solver's graph.
 """

@@ -15,11 +15,11 @@ import numpy as np
 from ..core.exceptions import InputError
 from ..data.demos import Demos
 from ..simulate.field import as_field
-from ..simulate.rollout import auto_settings, rollout
-from .measures import dtw_distance, eq23, swept_error_area, velocity_rmse
+from ..simulate.rollout import budgeted_settings, rollout
+from .measures import at_demo_times, dtw_distance, eq23, swept_error_area, velocity_rmse
 
-ROLLOUT_TIME_FACTOR = 2.0  # rollouts run this many times the longest demo's duration
-ROLLOUT_MAX_STEPS = 4_000  # Euler step budget of the reproduction rollouts
+REPRODUCTION_TIME_FACTOR = 2.0  # reproductions run this many times the longest demo's duration
+REPRODUCTION_MAX_STEPS = 4_000  # Euler step budget of the reproduction rollouts
 CURVE_MAX_POINTS = 250  # DTW and area use at most this many points per curve (both O(n m))
 COLUMNS = ("eq23", "velocity_rmse", "dtw", "swept_area", "final_distance")
 
@@ -32,16 +32,10 @@ def _finite(x) -> float | None:
 def _reproductions(field, demos: Demos):
     """One rollout from every demo start; returns the RolloutResult."""
     starts = np.array([demo.positions[0] for demo in demos.demos])
-    horizon = ROLLOUT_TIME_FACTOR * max(float(demo.times[-1] - demo.times[0]) for demo in demos.demos)
-    dt, _ = auto_settings(field, starts, demos.target)
-    dt = max(dt, horizon / ROLLOUT_MAX_STEPS)
+    dt, horizon = budgeted_settings(field, starts, demos.target,
+                                    REPRODUCTION_TIME_FACTOR * demos.longest_duration,
+                                    REPRODUCTION_MAX_STEPS)
     return rollout(field, starts, attractor=demos.target, dt=dt, max_time=horizon)
-
-
-def _at_demo_times(path: np.ndarray, times: np.ndarray, demo_times: np.ndarray) -> np.ndarray:
-    """The rollout ``path`` (m, d) read at the demo's times; held at its end once it stopped."""
-    t = demo_times - demo_times[0]
-    return np.column_stack([np.interp(t, times, path[:, j]) for j in range(path.shape[1])])
 
 
 def _thin(*curves: np.ndarray) -> list[np.ndarray]:
@@ -58,7 +52,7 @@ def _row(i: int, demo, f, path, times, final, d: int) -> dict:
            "velocity_rmse": velocity_rmse(demo.velocities, pred) if finite_pred else None,
            "dtw": None, "swept_area": None, "final_distance": _finite(final)}
     if np.all(np.isfinite(path)):
-        repro, ref = _thin(_at_demo_times(path, times, demo.times), demo.positions)
+        repro, ref = _thin(at_demo_times(path, times, demo.times), demo.positions)
         row["dtw"] = dtw_distance(repro, ref)
         if d == 2:
             row["swept_area"] = swept_error_area(repro, ref)
@@ -100,6 +94,6 @@ def accuracy(model_or_field, demos: Demos) -> dict:
         values = [r[key] for r in rows]
         overall[key] = None if any(v is None for v in values) else float(reduce(values))
     return {"rows": rows, "all": overall,
-            "settings": {"time_factor": ROLLOUT_TIME_FACTOR, "dt": result.dt,
+            "settings": {"time_factor": REPRODUCTION_TIME_FACTOR, "dt": result.dt,
                          "max_time": result.max_time, "tol": result.tol,
                          "curve_max_points": CURVE_MAX_POINTS}}

@@ -10,7 +10,6 @@ from ..core.exceptions import InputError
 from ..data.demos import Demos
 from ..model.gmm import GMM
 from ..model.lyapunov import METRIC_PD_TOL, rate_bounds
-from ..simulate.field import GMRField
 from .tolerances import COV_PD_TOL_REL, NEGDEF_TOL_REL, OFFSET_TOL_REL, SIMPLEX_TOL
 from .verdict import Check
 
@@ -49,8 +48,7 @@ def certificate(gmm: GMM, attractor: np.ndarray, margin: float, length: float):
     of ``(P A_k + A_k^T P, P)``, i.e. ``Vdot <= -margin V`` per component
     (``lambda_max(A_k + A_k^T)`` for ``P = I``).
     """
-    lin = GMRField(gmm)
-    A, b = lin.A, lin.b
+    A, b = gmm.linear_systems()
     P = gmm.metric
     checks, table = [], []
     d = gmm.n_dims
@@ -96,7 +94,6 @@ def certificate(gmm: GMM, attractor: np.ndarray, margin: float, length: float):
     return checks, table
 
 
-# ---------------------------------------------------------------------- main
 def data_box(model_or_field, demos, attractor: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The data extent (always containing the attractor): from the demos, else from the GMM's
     ``mu_x +- 3 sqrt(diag Sigma_x)``; never degenerate."""
@@ -121,8 +118,9 @@ def extent_radius(lo: np.ndarray, hi: np.ndarray, attractor: np.ndarray) -> floa
 
 
 def is_certified(gmm: GMM, margin: float = 0.0, demos: Demos | None = None) -> bool:
-    """Theorem 1 certificate alone (no sampled checks): what :func:`verify` reports as
-    ``certified``, at a fraction of its cost (used to rank multi-start results).
+    """Theorem 1 certificate alone (no sampled checks): what
+    :func:`~seds_casadi.verification.verify.verify` reports as ``certified``, at a fraction of
+    its cost (used to rank multi-start results).
 
     Parameters
     ----------

@@ -88,7 +88,7 @@ def sphere_samples(center, radius: float, n: int, seed: int = 0) -> np.ndarray:
 
 def vdot_stats(field, X: np.ndarray, attractor: np.ndarray, length: float,
                P: np.ndarray) -> tuple[dict, np.ndarray]:
-    """Statistics of ``Vdot / V`` for ``V = e^T P e`` (``P = None``: identity) on samples ``X``
+    """Statistics of ``Vdot / V`` for ``V = e^T P e`` on samples ``X``
     (n, d); also returns ``f(X)``.
 
     A certificate with margin ``m`` promises ``Vdot / V <= -m`` everywhere.

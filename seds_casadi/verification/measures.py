@@ -219,13 +219,31 @@ def self_crossings(path) -> int:
     return int(np.count_nonzero(cross[i, j]))
 
 
+def at_demo_times(path: np.ndarray, times: np.ndarray, demo_times: np.ndarray) -> np.ndarray:
+    """A rollout read at a demo's times (from its first), held at its end once it stopped.
+
+    Parameters
+    ----------
+    path : ndarray, shape (n_steps, d)
+    times : ndarray, shape (n_steps,)
+        The rollout's times, from 0.
+    demo_times : ndarray, shape (n_samples,)
+
+    Returns
+    -------
+    ndarray, shape (n_samples, d)
+    """
+    t = demo_times - demo_times[0]
+    return np.column_stack([np.interp(t, times, path[:, j]) for j in range(path.shape[1])])
+
+
 def reproduction_scores(paths, times, demos: Demos) -> dict:
     """How well position rollouts reproduce position demos, one rollout per demo.
 
     Parameters
     ----------
     paths : list of ndarray, each (n_steps_i, d)
-        Rollout positions (:func:`positions` of a second-order rollout).
+        Rollout positions (:func:`~seds_casadi.data.states.positions` of a second-order rollout).
     times : list of ndarray, each (n_steps_i,)
     demos : Demos
         The position demos (``d`` dimensions), rollout ``i`` started at demo ``i``'s start.
@@ -241,10 +259,8 @@ def reproduction_scores(paths, times, demos: Demos) -> dict:
     """
     dtw, loops, final = [], 0, 0.0
     for path, t, demo in zip(paths, times, demos.demos, strict=True):
-        rep = np.column_stack([np.interp(demo.times - demo.times[0], t, path[:, j])
-                               for j in range(path.shape[1])])
-        dtw.append(dtw_distance(rep, demo.positions) / len(demo.times))
+        dtw.append(dtw_distance(at_demo_times(path, t, demo.times), demo.positions) / len(demo.times))
         loops += path.shape[1] == 2 and self_crossings(path) > 0
-        final = max(final, float(np.linalg.norm(path[-1] - demos.target[:path.shape[1]])))
+        final = max(final, final_distance(path, demos.target[:path.shape[1]]))
     return {"dtw_per_point": float(np.mean(dtw)), "dtw_max": float(np.max(dtw)),
             "loops": int(loops), "final_distance": final}

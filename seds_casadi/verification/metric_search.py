@@ -8,6 +8,7 @@ It keeps ``trace P = d`` and ``cond P <= METRIC_COND_BOUND``.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -27,8 +28,8 @@ class MetricSearch:
 
     Attributes
     ----------
-    P : ndarray, shape (d, d) or None
-        The best metric found (normalised); None if no component set was given.
+    P : ndarray, shape (d, d)
+        The best metric found (normalised; the identity if no start did better).
     worst_rate : float
         ``max_k lambda_max(P A_k + A_k^T P, P)`` at ``P``; certifying needs ``<= -margin``.
     found : bool
@@ -39,7 +40,7 @@ class MetricSearch:
         The same worst rate at ``P = I``.
     """
 
-    P: np.ndarray | None
+    P: np.ndarray
     worst_rate: float
     found: bool
     condition_number: float
@@ -82,7 +83,6 @@ def search_metric(A, margin: float = 0.0) -> MetricSearch:
     MetricSearch
     """
     import casadi as ca
-
 
     A = as_array("A", A, 3, "(n_components, d, d)")
     K, d = A.shape[0], A.shape[1]
@@ -155,9 +155,6 @@ def verify_with_search(model, demos=None, margin: float = 0.0, **verify_options)
     model : GMM
         The model the report is about.
     """
-    import dataclasses
-
-
     lo, hi = data_box(model, demos, model.attractor)
     checks, _ = certificate(model, model.attractor, float(margin), extent_radius(lo, hi, model.attractor))
     a_ok = all(c.passed for c in checks if c.name.startswith("theorem1_a"))
@@ -174,7 +171,7 @@ def verify_with_search(model, demos=None, margin: float = 0.0, **verify_options)
     found = search_metric(A, margin)
     info = {"worst_rate": found.worst_rate, "identity_rate": found.identity_rate,
             "condition_number": found.condition_number,
-            "P": None if found.P is None else found.P.tolist()}
+            "P": found.P.tolist()}
     if not found.found:
         msg = (f"no certifying metric found by a local search (best worst rate {found.worst_rate:.4g}, "
                f"needed <= {-margin:g}); this does not prove that none exists")

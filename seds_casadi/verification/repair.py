@@ -43,7 +43,8 @@ class RepairResult:
     ``components[k]`` holds ``rate_before`` / ``rate_after`` (largest generalised eigenvalue
     of ``(P A_k + A_k^T P, P)``), ``a_change`` (``|dA_k|_P``) and ``a_change_rel``
     (``/ |A_k|_P``), ``offset_change`` (``|db_k|``) and ``offset_change_rel``
-    (``/ (|A_k|_2 L)``, ``L`` the extent radius, as the verifier scales (a)), and
+    (``/ (|A_k|_2 L)``, ``L`` the largest distance from the attractor to the data; the
+    verifier scales (a) by the radius of its sample box, which differs), and
     ``projected``.
 
     Parameters

@@ -42,7 +42,7 @@ class Check:
 
 @dataclass
 class VerificationReport:
-    """Result of :func:`verify`; ``to_dict`` is what ``verify.json`` holds.
+    """Result of :func:`~seds_casadi.verification.verify.verify`; ``to_dict`` is what ``verify.json`` holds.
 
     Parameters
     ----------
@@ -58,8 +58,8 @@ class VerificationReport:
     timings : dict
         Seconds per stage.
     rollout_result : RolloutResult, optional
-    metric : ndarray, shape (d, d)
-        The ``P`` of the checks.
+    metric : ndarray, shape (d, d), optional
+        The ``P`` of the checks (default: the identity).
     metric_search : dict, optional
         ``verify --lyapunov search``'s outcome.
     speed_check : dict, optional
@@ -84,6 +84,10 @@ class VerificationReport:
     metric_search: dict | None = None
     speed_check: dict | None = None
     warnings: list = field(default_factory=list)
+
+    def __post_init__(self):
+        if self.metric is None:  # the paper's V = |e|^2
+            self.metric = np.eye(np.asarray(self.attractor).shape[0])
 
     @property
     def lyapunov_summary(self) -> dict:

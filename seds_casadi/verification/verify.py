@@ -27,7 +27,7 @@ from ..model.lyapunov import check_metric, fraction_away
 from ..simulate.field import as_field
 from ..simulate.ivp import extend
 from ..simulate.plan import RolloutResult
-from ..simulate.rollout import auto_settings, rollout
+from ..simulate.rollout import budgeted_settings, rollout
 from .certificate import certificate, data_box, extent_radius
 from .evidence import (
     box_around,
@@ -118,7 +118,8 @@ def verify(model_or_field, demos: Demos | None = None, *, attractor=None, margin
     vdot, speeds = _vdot_evidence(f, Xbox, attractor, length, P, extent["far_radii"],
                                   max(n_vdot_samples // 10, 16), seed)
     finite = speeds[np.isfinite(speeds)]
-    speed = float(np.median(finite)) if finite.size and np.median(finite) > 0 else 1.0
+    median = float(np.median(finite)) if finite.size else 0.0
+    speed = median if median > 0 else 1.0
     checks += _vdot_checks(vdot, float(np.linalg.norm(probe[0])), speed)
     attractor_jacobian = eig_summary(jacobian_function(f, length)(attractor[None])[0])
     timings["vdot"] = time.perf_counter() - t0
@@ -246,10 +247,8 @@ def _rollout_starts(demos, blo, bhi, n_random, seed, d) -> tuple[np.ndarray, int
 
 
 def _run_rollouts(f, starts, attractor, demos, length, far_scale, speed) -> RolloutResult:
-    dt, max_time = auto_settings(f, starts, attractor)
-    if demos is not None:
-        max_time = ROLLOUT_TIME_FACTOR * max(float(dm.times[-1] - dm.times[0]) for dm in demos.demos)
-    dt = max(dt, max_time / ROLLOUT_MAX_STEPS)
+    horizon = None if demos is None else ROLLOUT_TIME_FACTOR * demos.longest_duration
+    dt, max_time = budgeted_settings(f, starts, attractor, horizon, ROLLOUT_MAX_STEPS)
     result = rollout(f, starts, attractor=attractor, dt=dt, max_time=max_time,
                      tol=ROLLOUT_TOL_REL * length, divergence_factor=10 * far_scale)
     return extend(f, result, attractor, ROLLOUT_EXTEND_FACTOR * max_time,

@@ -8,7 +8,6 @@ import numpy as np
 import pytest
 
 from seds_casadi.app.report import write_report
-from seds_casadi.core.exceptions import InputError
 from seds_casadi.data.synthetic import synthetic_linear
 from seds_casadi.model.zoo import counterexample, random_certified
 from seds_casadi.verification.verify import verify
@@ -62,5 +61,5 @@ def test_report_for_callable_and_4d_model(tmp_path):
 
 
 def test_rejects_non_report(tmp_path):
-    with pytest.raises(InputError, match="Expected a VerificationReport, got dict"):
+    with pytest.raises(TypeError, match="Expected a VerificationReport, got dict"):
         write_report(tmp_path, counterexample(), {})

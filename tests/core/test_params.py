@@ -62,3 +62,12 @@ def test_validate_checks_every_declared_option():
     validate({"a": 1, "b": "x"}, {"a": Integer(0), "b": Text()})
     with pytest.raises(InputError, match="Expected b as a string, got 2"):
         validate({"a": 1, "b": 2}, {"a": Integer(0), "b": Text()})
+
+
+def test_integer_options_take_numpy_integers_but_no_floats_or_bools():
+    from seds_casadi.model.gmm import check_order
+
+    rule = Options((1, 2))
+    assert accepts(rule, np.int64(2)) and accepts(rule, 1)
+    assert not accepts(rule, 2.0) and not accepts(rule, True) and not accepts(rule, np.int64(3))
+    assert check_order(np.int64(2)) == 2 and type(check_order(np.int64(2))) is int

@@ -18,7 +18,7 @@ BAD_DEMOS = [
     (lambda: Demos.from_positions([np.zeros((5, 2))], target=[0.0]), "target with shape"),
     (lambda: Demos((), [0.0]), "at least one demo"),
     (lambda: load_lasa("Angel"), "did you mean 'Angle'"),
-    (lambda: preprocess(load_lasa("Angle"), subsample=0), "subsample >= 1"),
+    (lambda: preprocess(load_lasa("Angle"), subsample=0), "subsample as an integer >= 1, got 0"),
     (lambda: preprocess(load_lasa("Angle"), trim_speed=1e9), "fewer than 2 samples"),
 ]
 

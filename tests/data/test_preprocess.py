@@ -69,7 +69,9 @@ def test_savgol_keeps_the_slow_end_that_noisy_differences_trim_away():
 
 
 @pytest.mark.parametrize("kwargs, match", [
-    ({"velocity": "spline"}, "velocity 'finite-difference' or 'savgol'"),
+    ({"velocity": "spline"}, "velocity as one of 'finite-difference', 'savgol' or None, got 'spline'"),
+    ({"trim_speed": "1"}, "trim_speed as a finite number >= 0 or None, got '1'"),
+    ({"trim_speed": True}, "trim_speed as a finite number >= 0 or None, got True"),
     ({"velocity": "savgol"}, "window"),
     ({"velocity": "savgol", "window": 4}, "odd window > order = 3, got 4"),
     ({"velocity": "savgol", "window": 5, "order": 5}, "odd window > order = 5"),

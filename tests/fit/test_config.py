@@ -17,13 +17,14 @@ def test_defaults_are_valid_and_every_field_is_declared():
 @pytest.mark.parametrize("options, match", [
     ({"objective": "em"}, "objective as one of 'likelihood', 'mse', 'direction', got 'em'"),
     ({"n_components": 0}, "n_components as an integer >= 1 or None, got 0"),
-    ({"k_range": (3, 1)}, r"k_range as \(k_min, k_max\)"),
+    ({"k_range": (3, 1)}, r"k_range as \[k_min, k_max\]"),
     ({"margin": -1}, "margin as a finite number >= 0"),
     ({"lyapunov": "learnt"}, "lyapunov as one of 'identity', 'learned' or a square matrix"),
     ({"solver_options": [("tol", 1)]}, "solver_options as a dict or None"),
     ({"order": 3}, r"order as 1 \(first-order motion\) or 2"),
     ({"seed": SEED_MAX, "n_starts": 2}, r"seed \+ n_starts - 1 <= 4294967295"),
     ({"density_weight": 0.1}, "density_weight = 0 for objective 'likelihood'"),
+    ({"initial_guess": "em"}, "initial_guess as one of 'regression', 'algorithm1', got 'em'"),
 ])
 def test_each_refusal_names_the_option(options, match):
     with pytest.raises(InputError, match=match):

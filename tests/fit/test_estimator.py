@@ -7,7 +7,7 @@ from seds_casadi.core.exceptions import InputError
 from seds_casadi.data.synthetic import synthetic_nonlinear
 from seds_casadi.fit.estimator import SEDS
 from seds_casadi.fit.initial import fit_em, stabilize
-from seds_casadi.nlp.problem import DEFAULT_MARGIN
+from seds_casadi.nlp.settings import DEFAULT_MARGIN
 from seds_casadi.verification.measures import eq23
 
 # Curl-field demos (data.curl_field): curved but globally stable, d = 2, 3 demos x 150 samples.
@@ -83,12 +83,12 @@ def test_bad_fit_inputs(kwargs, args, match):
 @pytest.mark.parametrize("kwargs, match", [
     ({"random_state": "abc"}, r"random_state as an integer .*got 'abc'"),
     ({"random_state": -1}, r"random_state as an integer in 0\.\.4294967295, got -1"),
-    ({"random_state": 2**32 - 1, "n_starts": 2}, r"seed \+ n_starts - 1 <= 4294967295 \(2\*\*32 - 1"),
+    ({"random_state": 2**32 - 1, "n_starts": 2}, r"random_state \+ n_starts - 1 <= 4294967295 \(2\*\*32 - 1"),
     ({"random_state": 1.5}, "random_state as an integer"),
     ({"margin": "big"}, r"margin as a finite number >= 0, got 'big'"),
     ({"margin": float("nan")}, "margin as a finite number >= 0, got nan"),
     ({"reg_covar": -1}, "reg_covar as a finite number >= 0, got -1"),
-    ({"n_components": "bic", "k_range": (1,)}, r"k_range as \(k_min, k_max\) .*got \(1,\)"),
+    ({"n_components": "bic", "k_range": (1,)}, r"k_range as \[k_min, k_max\] .*got \(1,\)"),
     ({"n_components": "bic", "k_range": (3, 2)}, "1 <= k_min <= k_max"),
     ({"n_components": True}, "n_components as an integer >= 1 or 'bic'"),
     ({"n_starts": 0}, "n_starts as an integer >= 1, got 0"),
@@ -184,3 +184,13 @@ def test_given_metric_is_used_and_bad_ones_refused():
         SEDS(n_components=1, lyapunov="learnt").fit(demos)
     with pytest.raises(InputError, match="positive definite"):
         SEDS(n_components=1, lyapunov=-np.eye(2)).fit(demos)
+
+
+def test_the_origin_warning_points_at_the_callers_fit_line():
+    from seds_casadi.core.exceptions import DataWarning
+
+    X = np.column_stack([np.linspace(1.0, 3.0, 20), np.ones(20)])
+    with pytest.warns(DataWarning, match="the origin is used") as caught, \
+            pytest.raises(InputError):
+        SEDS(n_components=30).fit(X, -X)  # refused after the warning: K above the samples
+    assert caught[0].filename == __file__

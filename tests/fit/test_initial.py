@@ -47,7 +47,7 @@ def test_em_bad_inputs():
     X = np.zeros((5, 2))
     with pytest.raises(InputError, match="n_components <= n_samples"):
         fit_em(X, X, 6)
-    with pytest.raises(InputError, match="n_components >= 1"):
+    with pytest.raises(InputError, match="n_components as an integer >= 1, got 0"):
         fit_em(X, X, 0)
     with pytest.raises(InputError, match="Xd with shape"):
         fit_em(X, X[:4], 2)

@@ -50,3 +50,14 @@ def test_metric_from_data_follows_a_non_normal_motion():
     assert fraction_away(E, demos.Xd, P) < 0.02
     assert np.trace(P) == pytest.approx(2.0)
     assert condition_number(P) <= METRIC_COND_BOUND * (1 + 1e-9)
+
+
+def test_plan_metric_refuses_misspelt_modes():
+    from seds_casadi.core.exceptions import InputError
+    from seds_casadi.fit.metric import plan_metric
+
+    X = np.random.default_rng(0).standard_normal((20, 2))
+    with pytest.raises(InputError, match="Expected lyapunov as one of 'identity', 'learned'"):
+        plan_metric("learnt", "joint", X, -X, np.zeros(2))
+    with pytest.raises(InputError, match="Expected lyapunov_solve as one of 'joint', 'two-stage'"):
+        plan_metric("learned", "jiont", X, -X, np.zeros(2))

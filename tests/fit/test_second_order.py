@@ -20,6 +20,7 @@ from seds_casadi.verification.certificate import is_certified
 from seds_casadi.verification.measures import reproduction_scores
 from seds_casadi.verification.verify import verify
 from tests.io.test_problem_file import GOOD, write
+from tests.model.test_gmm import _scaled_model
 from tests.tolerances import TOL_EXACT
 
 
@@ -59,14 +60,6 @@ def test_problem_file_order_2_loads_state_demos(tmp_path):
 
 
 # ------------------------------------------------------------------ scaling
-def _scaled_model():
-    """K = 1, P = I certified in scaled units: A = [[-0.2, 1], [-1, -0.3]] on a 2-D state."""
-    A = np.array([[-0.2, 1.0], [-1.0, -0.3]])
-    Sx = np.array([[1.0, 0.2], [0.2, 0.5]])
-    cov = np.block([[Sx, Sx @ A.T], [A @ Sx, A @ Sx @ A.T + 0.1 * np.eye(2)]])
-    return GMM([1.0], [[0.3, -0.1, *(A @ [0.3, -0.1])]], [cov], [0.0, 0.0])
-
-
 def test_block_scaling_maps_the_certificate_and_the_field_to_user_units():
     scaled = _scaled_model()
     sc = BlockScaling(np.array([2.0, 0.0]), np.array([0.05, 3.0]))  # x in m, v in m/s

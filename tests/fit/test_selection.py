@@ -58,9 +58,41 @@ def test_three_dimensional_default_encoding_ends_optimal():
     assert out.result.status == "optimal" and out.certified
 
 
-def test_unknown_initial_guess_is_refused_before_any_work():
-    from seds_casadi.fit.selection import fit_seds
+# ---------------------------------------------------------------- the plan, without a solver
+def test_plan_fixed_k_and_its_underdetermined_note():
+    from seds_casadi.fit.selection import plan_fit
 
-    X = np.random.default_rng(0).standard_normal((40, 2))
-    with pytest.raises(InputError, match="initial_guess as one of 'regression', 'algorithm1', got 'em'"):
-        fit_seds(X, -X, np.zeros(2), FitConfig(k_range=(1, 3), initial_guess="em"))
+    plan = plan_fit(FitConfig(n_components=3), 100, 2)
+    assert plan.kind == "fixed" and plan.ks == (3,) and plan.notes == ()
+    thin = plan_fit(FitConfig(n_components=5), 6, 2)
+    assert thin.ks == (5,) and "underdetermined" in thin.notes[0]
+    with pytest.raises(InputError, match=r"n_components <= n_samples \(4\), got 5"):
+        plan_fit(FitConfig(n_components=5), 4, 2)
+
+
+def test_plan_a_sweep_keeps_the_k_that_fit_the_samples_and_picks_its_criterion():
+    from seds_casadi.fit.selection import plan_fit
+
+    lik = plan_fit(FitConfig(k_range=(2, 6)), 4, 2)
+    assert lik.kind == "seds-bic" and lik.ks == (2, 3, 4)
+    assert plan_fit(FitConfig(k_range=(2, 6), objective="mse"), 50, 2).kind == "em-bic"
+    with pytest.raises(InputError, match="No K in 5..6 fits 4 samples"):
+        plan_fit(FitConfig(k_range=(5, 6)), 4, 2)
+
+
+def test_plan_needs_exactly_one_way_to_choose_k_unless_warm():
+    from seds_casadi.fit.selection import plan_fit
+    from seds_casadi.model.zoo import random_certified
+
+    with pytest.raises(InputError, match="exactly one of n_components and k_range, got neither"):
+        plan_fit(FitConfig(), 50, 2)
+    with pytest.raises(InputError, match="got both"):
+        plan_fit(FitConfig(n_components=2, k_range=(1, 3)), 50, 2)
+    warm = plan_fit(FitConfig(), 50, 2, init_model=random_certified(3, 2, seed=0))
+    assert warm.kind == "warm" and warm.ks == (3,)
+    with pytest.raises(InputError, match="init_model as a GMM with n_dims=3"):
+        plan_fit(FitConfig(), 50, 3, init_model=random_certified(3, 2, seed=0))
+    with pytest.raises(InputError, match="init_model as a GMM"):
+        plan_fit(FitConfig(), 50, 2, init_model="previous.json")
+    with pytest.raises(InputError, match="K = 3 at most the 2 samples"):
+        plan_fit(FitConfig(), 2, 2, init_model=random_certified(3, 2, seed=0))

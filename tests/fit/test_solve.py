@@ -13,7 +13,8 @@ from seds_casadi.data.synthetic import synthetic_linear, synthetic_nonlinear
 from seds_casadi.fit.initial import fit_em, stabilize
 from seds_casadi.fit.solve import solve
 from seds_casadi.model.gmm import GMM
-from seds_casadi.nlp.problem import DEFAULT_MARGIN, build_problem
+from seds_casadi.nlp.problem import build_problem
+from seds_casadi.nlp.settings import DEFAULT_MARGIN
 from seds_casadi.verification.verify import verify
 from tests.tolerances import TOL_SOLVER, TOL_STAT
 

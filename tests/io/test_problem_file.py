@@ -54,7 +54,7 @@ BAD = [
      r"n_components: expected an integer >= 1, got '3'"),
     (GOOD.replace("n_components = 3", "n_components = 3\nk_range = [1, 4]"), "exactly one of"),
     (GOOD.replace("n_components = 3", "k_range = [4, 1]"),
-     r"k_range: expected \(k_min, k_max\) with 1 <= k_min <= k_max, got \[4, 1\]"),
+     r"k_range: expected \[k_min, k_max\] with 1 <= k_min <= k_max, got \[4, 1\]"),
     (GOOD.replace('kind = "em"', 'kind = "magic"'), r"\[objective\] kind: expected one of"),
     (GOOD.replace('source = "lasa"', 'source = "hdf5"'), r"\[data\] source"),
     (GOOD.replace('shape = "Sine"', 'shape = "Sin"'), r"Unknown LASA shape 'Sin'.*'Sine'"),

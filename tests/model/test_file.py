@@ -8,8 +8,7 @@ import pytest
 
 from seds_casadi.core.exceptions import ModelFileError
 from seds_casadi.model.gmm import GMM
-from tests.fit.test_second_order import _scaled_model
-from tests.model.test_gmm import _valid_dict, random_model
+from tests.model.test_gmm import _scaled_model, _valid_dict, random_model
 
 
 def test_json_round_trip_is_exact(tmp_path):

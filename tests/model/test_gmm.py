@@ -114,3 +114,11 @@ def _valid_dict():
         "format": "seds-casadi/model@1", "dim": 1, "attractor": [0.0], "priors": [1.0],
         "means": [[0.0, 0.0]], "covariances": [[[1.0, -1.0], [-1.0, 2.0]]], "meta": {},
     }
+
+
+def _scaled_model():
+    """K = 1, P = I certified in scaled units: A = [[-0.2, 1], [-1, -0.3]] on a 2-D state."""
+    A = np.array([[-0.2, 1.0], [-1.0, -0.3]])
+    Sx = np.array([[1.0, 0.2], [0.2, 0.5]])
+    cov = np.block([[Sx, Sx @ A.T], [A @ Sx, A @ Sx @ A.T + 0.1 * np.eye(2)]])
+    return GMM([1.0], [[0.3, -0.1, *(A @ [0.3, -0.1])]], [cov], [0.0, 0.0])

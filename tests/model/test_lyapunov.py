@@ -1,4 +1,4 @@
-"""The stability module: V, Vdot, the per-component condition, its encodings, the metric."""
+"""The Lyapunov maths (model.lyapunov): V, Vdot, the per-component condition, its encodings, the metric."""
 
 
 import numpy as np

@@ -9,7 +9,8 @@ from seds_casadi.core.exceptions import InputError, SolverWarning
 from seds_casadi.data.synthetic import synthetic_linear, synthetic_nonlinear
 from seds_casadi.fit.initial import fit_em, stabilize
 from seds_casadi.fit.solve import solve
-from seds_casadi.nlp.problem import DEFAULT_MARGIN, build_problem
+from seds_casadi.nlp.problem import build_problem
+from seds_casadi.nlp.settings import DEFAULT_MARGIN
 from tests.fit.test_solve import A_TRUE, NOISE, STARTS, TARGET, _guess
 from tests.tolerances import TOL_STAT
 

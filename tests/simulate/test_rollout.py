@@ -76,3 +76,16 @@ def test_input_errors():
         rollout(f, [[1.0, 2.0]], attractor=np.zeros(3))
     with pytest.raises(InputError, match="dt > 0, got -1"):
         rollout(f, [[1.0, 2.0]], attractor=np.zeros(2), dt=-1.0)
+
+
+def test_budgeted_settings_keep_the_horizon_within_the_step_budget():
+    from seds_casadi.simulate.rollout import auto_settings, budgeted_settings
+
+    def field(X):
+        return -np.asarray(X)
+
+    starts, target = np.array([[1.0, 2.0]]), np.zeros(2)
+    dt_auto, t_auto = auto_settings(field, starts, target)
+    assert budgeted_settings(field, starts, target, None, 10**9) == (dt_auto, t_auto)
+    dt, horizon = budgeted_settings(field, starts, target, 500.0, 100)
+    assert horizon == 500.0 and dt == 5.0  # widened: 500 / 100 steps

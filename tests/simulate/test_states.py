@@ -8,7 +8,7 @@ import pytest
 from seds_casadi.core.exceptions import InputError
 from seds_casadi.data.states import positions
 from seds_casadi.simulate.states import rollout_states
-from tests.fit.test_second_order import _scaled_model
+from tests.model.test_gmm import _scaled_model
 
 
 # ------------------------------------------------------------------ rollouts, loops

@@ -52,3 +52,11 @@ def test_self_crossings_counts_loops():
     assert self_crossings(np.column_stack([np.sin(2 * th + 0.6), np.sin(th + 0.3)])) == 1  # an 8
     demo = synthetic_loop(n_demos=1).demos[0]
     assert self_crossings(demo.positions) == 1
+
+
+def test_a_rollout_is_read_at_the_demo_times_and_held_once_it_stopped():
+    from seds_casadi.verification.measures import at_demo_times
+
+    path = np.array([[0.0, 0.0], [1.0, 2.0]])
+    out = at_demo_times(path, np.array([0.0, 1.0]), np.array([10.0, 10.5, 12.0]))
+    np.testing.assert_allclose(out, [[0.0, 0.0], [0.5, 1.0], [1.0, 2.0]])
