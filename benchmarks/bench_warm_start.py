@@ -40,8 +40,9 @@ def one_shape(shape: str) -> list:
     config = FitConfig(n_components=K, **published_setup())
     previous = fit_seds(old.X, old.Xd, old.target, config).result.model
     fresh = fit_seds(demos.X, demos.Xd, demos.target, config)
-    warm = fit_seds(demos.X, demos.Xd, demos.target, FitConfig(encoding=published_setup()["encoding"]),
-                    init_model=previous)
+    setup = published_setup()
+    warm_config = FitConfig(**{key: setup[key] for key in ("encoding", "margin", "rate_bound")})
+    warm = fit_seds(demos.X, demos.Xd, demos.target, warm_config, init_model=previous)
 
     def score(model, part):
         return eq23(part.Xd, model.velocity(part.X))

@@ -34,7 +34,8 @@ from .rundir import RunFolder
 
 BATCH_MARKERS = ("batch.json",)
 """A folder holding this file is a batch folder that ``--force`` may replace."""
-SUMMARY_COLUMNS = ("problem", "run", "exit_code", "status", "verdict", "eq23", "time_s", "error")
+SUMMARY_COLUMNS = ("problem", "run", "exit_code", "status", "verdict", "reproduction", "eq23", "time_s",
+                   "error")
 THREADS_PER_TASK = 1  # BLAS threads per task: local workers x threads never exceed the cores
 DASK_CONNECT_TIMEOUT_S = 10
 
@@ -98,6 +99,7 @@ def run_one(problem_file: str, name: str) -> tuple[dict, dict]:
             files = {p.name: p.read_bytes() for p in sorted(out.iterdir())}
             row.update(exit_code=outcome["exit_code"], status=outcome["status"],
                        verdict="certified" if outcome["certified"] else "not certified",
+                       reproduction=outcome["reproduction"],
                        eq23=outcome["accuracy"]["all"]["eq23"],
                        error=json.loads(files["solve.json"]).get("error"))
     row["time_s"] = time.perf_counter() - t0
@@ -187,9 +189,11 @@ def summary_markdown(rows: list) -> str:
     """The summary table as markdown, with a count of outcomes first."""
     certified = sum(row["verdict"] == "certified" for row in rows)
     failed = sum(row["error"] is not None for row in rows)
+    poor = sum(str(row.get("reproduction") or "").startswith("poor") for row in rows)
     lines = [f"# Batch of {len(rows)} problem file(s)", "",
              f"{certified} certified, {len(rows) - certified - failed} not certified without error, "
-             f"{failed} with an error (see the error column and each run's solve.json).", "",
+             f"{failed} with an error (see the error column and each run's solve.json); "
+             f"{poor} with a poor reproduction of their demos.", "",
              "| " + " | ".join(SUMMARY_COLUMNS) + " |", "|" + "---|" * len(SUMMARY_COLUMNS)]
     for row in rows:
         lines.append("| " + " | ".join(_cell(row, k).replace("|", "\\|") for k in SUMMARY_COLUMNS) + " |")

@@ -117,6 +117,9 @@ def _add_learn_commands(command) -> None:
     p.add_argument("--data", help=f"demos: {DATA_KINDS}; adds the accuracy table")
     p.add_argument("--margin", type=NON_NEGATIVE, default=0.0,
                    help="required rate m of Vdot <= -m V per component, in 1/time (default 0)")
+    p.add_argument("--control-period", type=POSITIVE, default=None,
+                   help="the controller's step, time units of the data: explicit Euler must be "
+                        "stable at it over the data box (default: the demos' sample interval)")
     p.add_argument("--lyapunov", choices=("model", "search"), default="model",
                    help="the model's own metric P (default), or search for a certifying P when "
                         "the model meets condition (a) but fails (b)")

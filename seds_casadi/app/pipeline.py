@@ -88,13 +88,14 @@ def fit_seds_problem(spec: ProblemSpec, demos, log=quiet, log_dir: Path | None =
     """
     config = spec.fit_config()
     outcome = learn(demos.X, demos.Xd, demos.target, config, log=log, log_dir=log_dir,
-                    init_model=load_init_model(spec))
+                    init_model=load_init_model(spec), demos=demos)
     result = outcome.result
     if spec["solver"]["strict"] and result.status != OPTIMAL:  # as solve(strict=True)
         raise SolverError(f"solver status {result.status} ({result.raw_status}) and strict = true "
                           "(which accepts 'optimal' only)")
     record = dict(result.to_dict(), selection=outcome.to_dict(), seed=config.seed,
-                  n_starts=config.n_starts, margin=config.margin)
+                  n_starts=config.n_starts, margin=result.margin,
+                  control_period=config.control_period)
     record["train_time_s"] = outcome.wall_s
     if result.log_path:
         record["log_path"] = Path(result.log_path).name  # relative to the run folder
@@ -146,7 +147,8 @@ def run_problem(problem_path: Path, out_dir, log=quiet, force: bool = False) -> 
             model, record = fit(spec, demos, log, log_dir=run.path)
         log(f"fitted K={model.n_components} in {record['train_time_s']:.2f} s; verifying")
         with stage("verify"):
-            verification = verify(model, demos, margin=record.get("margin", 0.0))
+            verification = verify(model, demos, margin=record.get("margin", 0.0),
+                                  control_period=record.get("control_period"))
         with stage("accuracy"):
             table = accuracy(model, demos)
         code = outcome_code(record["status"], verification.certified)
@@ -162,7 +164,9 @@ def run_problem(problem_path: Path, out_dir, log=quiet, force: bool = False) -> 
                                                  "n_samples": demos.n_samples},
                 versions=library_versions(), wall_time_s=time.perf_counter() - t_start,
                 verification=verification.statement, accuracy=jsonable(table), exit_code=code,
-                error=error,
+                error=error, reproduction=jsonable(verification.reproduction),
+                speed_and_stiffness=jsonable(verification.stiffness),
+                quality_warnings=verification.quality_lines,
             )
             model.save(run.path / "model.json")
             write_json_atomic(run.path / "solve.json", record)
@@ -171,8 +175,18 @@ def run_problem(problem_path: Path, out_dir, log=quiet, force: bool = False) -> 
             names = sorted(p.name for p in run.path.iterdir())
     log(f"wrote {run.shown}/: " + ", ".join(names))
     log(verification.statement)
+    verification.warn()
     return {"status": record["status"], "certified": verification.certified, "exit_code": code,
-            "verdict": verification.statement, "accuracy": table}
+            "verdict": verification.statement, "accuracy": table,
+            "reproduction": reproduction_summary(verification)}
+
+
+def reproduction_summary(verification) -> str:
+    """``"good"``, ``"poor: demos 2, 5"`` or ``"not checked"``: the reproduction verdict in a cell."""
+    if verification.reproduces is None:
+        return "not checked"
+    return "good" if verification.reproduces else "poor: demos " + ", ".join(
+        map(str, verification.poor_demos))
 
 
 def solver_status_error(status: str, code: int) -> dict | None:
@@ -185,7 +199,8 @@ def solver_status_error(status: str, code: int) -> dict | None:
 
 def _model_meta(model, spec: ProblemSpec, problem_path, verification, error) -> dict:
     meta = dict(model.meta, data=spec.name, problem=str(problem_path),
-                verification=verification.statement)
+                verification=verification.statement,
+                reproduction=reproduction_summary(verification))
     if error is not None:
         meta["warning"] = error["message"]
     return meta

@@ -163,6 +163,32 @@ def _accuracy_html(accuracy: dict | None) -> list:
             _html_table(ACC_HEAD, _accuracy_rows(accuracy))]
 
 
+REPRO_HEAD = ["demo", "duration", "reaches the target at", "reached by the limit", "DTW / point / L",
+              "nearby starts reaching", "verdict"]
+REPRO_NOTE = ("Each demo's rollout from its own start, and {n_perturbed} starts {perturbation:.3g} away, "
+              "must reach within {reach:.3g} of the target by {time_factor:g}x the demo's duration; "
+              "DTW per point (rollout at the demo's times against the demo) at most {dtw_rel_max:g} L, "
+              "L the data extent.")
+
+
+def _reproduction_rows(v: VerificationReport) -> list:
+    if v.reproduction is None:
+        return []
+    return [[str(r["demo"]), f"{r['duration']:.3g}", f"{r['arrival_time']:.3g}",
+             "yes" if r["reached"] else "no",
+             f"{r['dtw_rel']:.3g}", f"{r['perturbed_reached']}/{r['n_perturbed']}",
+             "good" if not r["poor"] else "poor: " + "; ".join(r["poor"])]
+            for r in v.reproduction["demos"]]
+
+
+def _reproduction_markdown(v: VerificationReport) -> list:
+    rows = _reproduction_rows(v)
+    if not rows:
+        return []
+    return ["## Reproduction of the demos", "", REPRO_NOTE.format(**v.reproduction["settings"]), "",
+            _md_table(REPRO_HEAD, rows), ""]
+
+
 def render_markdown(v: VerificationReport, title: str, training: dict | None = None,
                     accuracy: dict | None = None) -> str:
     """The ``report.md`` text; ``training`` is the run's solve.json record and ``accuracy``
@@ -179,7 +205,7 @@ def render_markdown(v: VerificationReport, title: str, training: dict | None = N
     """
     checks, comps, eqs = _tables(v)
     parts = [f"# {title}", "", f"**Verdict: {v.statement}**", "", "```", v.summary(), "```", "",
-             *_accuracy_markdown(accuracy), *_training_markdown(training),
+             *_reproduction_markdown(v), *_accuracy_markdown(accuracy), *_training_markdown(training),
              "## Lyapunov function", "", _md_table(TRAIN_HEAD, _lyapunov_rows(v)), "",
              "A positive Vdot sample means *not certified by this V*, not *unstable*;",
              "diverging rollouts and spurious equilibria are direct evidence of failure.", "",
@@ -199,6 +225,15 @@ HTML_STYLE = """body{font-family:sans-serif;max-width:1150px;margin:2em auto;col
 table{border-collapse:collapse;font-size:13px;margin:1em 0}td,th{border:1px solid #bbb;padding:3px 6px}
 th{background:#eee}tr.fail td{background:#fde0dc}.verdict{font-size:1.2em;padding:.6em;border-radius:4px}
 .ok{background:#e0f2e0}.no{background:#fde0dc}img{max-width:100%}pre{background:#f6f6f6;padding:.6em}"""
+
+
+def _reproduction_html(v: VerificationReport) -> list:
+    rows = _reproduction_rows(v)
+    if not rows:
+        return []
+    return ["<h2>Reproduction of the demos</h2>",
+            f"<p>{html.escape(REPRO_NOTE.format(**v.reproduction['settings']))}</p>",
+            _html_table(REPRO_HEAD, rows)]
 
 
 def render_html(v: VerificationReport, title: str, figures: dict,
@@ -225,7 +260,7 @@ def render_html(v: VerificationReport, title: str, figures: dict,
              "<h2>Lyapunov function</h2>", _html_table(TRAIN_HEAD, _lyapunov_rows(v)),
              "<p>A positive Vdot sample means <i>not certified by this V</i>, "
              "not <i>unstable</i>; diverging rollouts and spurious equilibria are direct evidence."
-             "</p>", *_accuracy_html(accuracy)]
+             "</p>", *_reproduction_html(v), *_accuracy_html(accuracy)]
     rows, bic_rows = _training_tables(training)
     if rows:
         parts += ["<h2>Training</h2>", _html_table(TRAIN_HEAD, rows)]

@@ -34,6 +34,7 @@ def cmd_verify(args, log) -> int:
                 paths["model with the metric found"] = run.path / "model.json"
                 model.save(paths["model with the metric found"])
     print(report.summary())
+    report.warn()
     if table is not None:
         print(accuracy_text(table))
     for name, path in paths.items():
@@ -44,10 +45,11 @@ def cmd_verify(args, log) -> int:
 def _verified(model: GMM, demos, args, log):
     """``(report, model)``: the model verified with its own metric, or with a searched one."""
     if args.lyapunov != "search":
-        return verify(model, demos, margin=args.margin), model
+        return verify(model, demos, margin=args.margin, control_period=args.control_period), model
     from ..verification.metric_search import verify_with_search
 
-    report, search, model = verify_with_search(model, demos, margin=args.margin)
+    report, search, model = verify_with_search(model, demos, margin=args.margin,
+                                               control_period=args.control_period)
     report.metric_search = search
     log(f"Lyapunov metric search: {search['message']}")
     return report, model

@@ -47,6 +47,11 @@ class SolverWarning(UserWarning):
     """
 
 
+class QualityWarning(UserWarning):
+    """A model that may be stable but does not serve: its rollouts do not reproduce the demos,
+    it races off the data, or a fixed-step controller cannot integrate it."""
+
+
 class DataWarning(UserWarning):
     """Demonstrations that load but look wrong, e.g. end points far apart for one target."""
 

@@ -159,6 +159,27 @@ class Demos:
         """The longest demo's duration (its last time minus its first)."""
         return max(float(demo.times[-1] - demo.times[0]) for demo in self.demos)
 
+    def rescaled(self, length: float = 1.0, time: float = 1.0) -> Demos:
+        """The same demos in other units: positions times ``length``, times times ``time``.
+
+        Velocities become ``length / time`` times theirs. ``Demos.rescaled(1e-3)`` takes
+        millimetres to metres; ``rescaled(1e3, 1 / 3600)`` takes mm, s to micrometres, hours.
+
+        Parameters
+        ----------
+        length, time : float
+            Positive factors.
+        """
+        for name, value in (("length", length), ("time", time)):
+            if not (np.isfinite(value) and value > 0):
+                raise InputError(f"Expected {name} as a positive factor, got {value!r}")
+        if self.meta.get("order") == 2:
+            raise InputError("Expected position demos; rescale second-order states before "
+                             "building them")
+        demos = tuple(Demo(dm.positions * length, dm.velocities * (length / time), dm.times * time)
+                      for dm in self.demos)
+        return Demos(demos, self.target * length, self.name, dict(self.meta))
+
     def select(self, indices) -> Demos:
         """The demos at ``indices`` (for train / test splits)."""
         try:

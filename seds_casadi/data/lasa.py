@@ -13,6 +13,11 @@ from .preprocess import preprocess
 
 LASA_P1_SUBSAMPLE = 10
 LASA_P1_TRIM_SPEED = 1.0  # mm/s
+LASA_P2_SUBSAMPLE = 2
+LASA_P2_TRAIN = (0, 1, 2, 3)
+LASA_P2_TEST = (4, 5, 6)
+LASA_SINGLE_EXCLUDED = ("Multi_Models_1", "Multi_Models_2", "Multi_Models_3", "Multi_Models_4")
+"""The four shapes that mix several patterns; the held-out protocol uses the other 26."""
 
 
 def protocol_p1(demos: Demos) -> Demos:
@@ -24,6 +29,23 @@ def protocol_p1(demos: Demos) -> Demos:
     """
     out = preprocess(demos, velocity=None, subsample=LASA_P1_SUBSAMPLE)
     return preprocess(out, velocity=None, trim_speed=LASA_P1_TRIM_SPEED)
+
+
+def protocol_p2(demos: Demos) -> tuple[Demos, Demos]:
+    """The held-out protocol P2 (LPV-DS / ds-opt): every 2nd sample with the file's velocities,
+    untrimmed; demos 1-4 to fit, demos 5-7 to score.
+
+    Returns
+    -------
+    (train, test) : tuple of Demos
+    """
+    out = preprocess(demos, velocity=None, subsample=LASA_P2_SUBSAMPLE)
+    return out.select(LASA_P2_TRAIN), out.select(LASA_P2_TEST)
+
+
+def lasa_single_names() -> list[str]:
+    """The 26 single-pattern LASA shapes (:func:`lasa_names` without the Multi_Models)."""
+    return [n for n in lasa_names() if n not in LASA_SINGLE_EXCLUDED]
 
 
 # --------------------------------------------------------------------- loaders

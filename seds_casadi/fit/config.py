@@ -28,14 +28,19 @@ from ..core.params import (
 from ..model.encodings import ENCODING_CHOICES
 from ..model.gmm import ORDER_RULE
 from ..nlp.layout import OBJECTIVES
-from ..nlp.settings import DEFAULT_MARGIN, SOLVERS, check_density_weight
+from ..nlp.settings import DEFAULT_MARGIN, RATE_BOUND, SOLVERS, check_density_weight, data_rate
+from ..verification.stiffness import euler_rate_limit
 from .initial import DEFAULT_REG_COVAR, INITIAL_GUESSES
 
 SEED_MAX = 2**32 - 1
 """numpy's and scikit-learn's ``random_state`` range: start ``s`` uses seed ``seed + s``."""
-LYAPUNOV_CHOICES = ("identity", "learned")
-"""The metric ``P`` of ``V``: the paper's ``I``, or learned from the data with the model (or a
-given matrix)."""
+LYAPUNOV_CHOICES = ("identity", "learned", "auto")
+"""The metric ``P`` of ``V``: the paper's ``I``, learned from the data with the model, or
+``"auto"``: chosen between the two by validation (the identity when ``select = "bic"``); or a
+given matrix."""
+SELECTIONS = ("bic", "validation")
+"""How ``K`` (and with ``lyapunov = "auto"`` the metric) is chosen over ``k_range``: BIC
+(eq. 22), or rollouts on demos left out of the fit (:mod:`seds_casadi.fit.validation`)."""
 LYAPUNOV_SOLVES = ("joint", "two-stage")
 """How a learned ``P`` is solved for: jointly with the model (bilinear minors, degree ``2j``),
 or fixed at its start, which makes condition (b) linear in ``A_k`` (as LPV-DS does)."""
@@ -46,7 +51,7 @@ CONSTRAINTS = {
     "objective": Options(OBJECTIVES),
     "n_starts": Integer(1),
     "seed": Integer(0, SEED_MAX),
-    "margin": Real(0),
+    "margin": (Real(0), Nothing()),
     "encoding": Options(ENCODING_CHOICES),
     "lyapunov": (Options(LYAPUNOV_CHOICES), SquareMatrix()),
     "lyapunov_solve": Options(LYAPUNOV_SOLVES),
@@ -57,6 +62,9 @@ CONSTRAINTS = {
     "density_weight": (Real(0), Nothing()),
     "n_jobs": Integer(1),
     "order": ORDER_RULE,
+    "control_period": (Real(0, strict=True), Nothing()),
+    "select": Options(SELECTIONS),
+    "rate_bound": Real(0, strict=True),
 }
 """Each option of :class:`FitConfig` and what it accepts."""
 
@@ -87,12 +95,15 @@ class FitConfig:
         EM seeds ``seed, seed + 1, ...``; the best certified solve is kept.
     seed : int
         The first EM seed.
-    margin : float
-        ``Vdot <= -margin V`` per component, in 1/time of the data (user units).
+    margin : float, optional
+        ``Vdot <= -margin V`` per component, in 1/time of the data (user units); None:
+        ``DEFAULT_MARGIN`` times the data's own rate (:func:`~seds_casadi.nlp.settings.data_rate`),
+        resolved by :meth:`with_margin_for` when the data are known.
     encoding : {"auto", "minors", "cholesky"}
         The stability encoding (:mod:`seds_casadi.model.encodings`).
-    lyapunov : {"identity", "learned"} or array_like, shape (n_dims, n_dims)
-        The metric ``P`` of ``V``: the paper's identity, learned with the model, or given.
+    lyapunov : {"identity", "learned", "auto"} or array_like, shape (n_dims, n_dims)
+        The metric ``P`` of ``V``: the paper's identity, learned with the model, chosen by
+        validation (:data:`LYAPUNOV_CHOICES`), or given.
     lyapunov_solve : {"joint", "two-stage"}
         For ``"learned"``: ``P`` learned with the model, or fixed from the data first.
     solver : {"ipopt", "ipopt-lbfgs", "sqp"}
@@ -108,6 +119,15 @@ class FitConfig:
         Worker processes for the K sweep or the starts.
     order : {1, 2}
         The motion order; 2 learns on the ``[x; v]`` states (:mod:`seds_casadi.fit.second_order`).
+    rate_bound : float
+        The components' rates at most this times the data's own rate
+        (:data:`~seds_casadi.nlp.settings.RATE_BOUND`).
+    select : {"bic", "validation"}
+        How ``K`` is chosen over ``k_range`` (:data:`SELECTIONS`); validation needs demos.
+    control_period : float, optional
+        The step (time units of the data) a controller integrates the model with: the
+        components' rates are kept within what explicit Euler at that step allows
+        (:attr:`max_rate`), and the verification checks the field against it.
 
     Raises
     ------
@@ -120,7 +140,7 @@ class FitConfig:
     objective: str = "likelihood"
     n_starts: int = 1
     seed: int = 0
-    margin: float = DEFAULT_MARGIN
+    margin: float | None = None
     encoding: str = "auto"
     lyapunov: object = "identity"
     lyapunov_solve: str = "joint"
@@ -131,6 +151,9 @@ class FitConfig:
     density_weight: float | None = None
     n_jobs: int = 1
     order: int = 1
+    control_period: float | None = None
+    select: str = "bic"
+    rate_bound: float = RATE_BOUND
 
     def __post_init__(self):
         for name, rule in CONSTRAINTS.items():
@@ -143,7 +166,21 @@ class FitConfig:
         if self.k_range is not None:
             object.__setattr__(self, "k_range", (int(self.k_range[0]), int(self.k_range[1])))
         for name in ("margin", "reg_covar"):
-            object.__setattr__(self, name, float(getattr(self, name)))
+            if getattr(self, name) is not None:
+                object.__setattr__(self, name, float(getattr(self, name)))
+
+    def with_margin_for(self, X, Xd, attractor) -> FitConfig:
+        """This config with a margin in user units: the given one, or ``DEFAULT_MARGIN`` times
+        the data's rate (positions ``X``, velocities ``Xd``, shape (n_samples, n_dims))."""
+        if self.margin is not None:
+            return self
+        return self.replace(margin=DEFAULT_MARGIN * data_rate(X, Xd, attractor))
+
+    @property
+    def max_rate(self) -> float | None:
+        """The components' rate bound (1/time) the control period asks for: explicit Euler at
+        step ``h`` is stable for a real rate up to ``2 / h``."""
+        return None if self.control_period is None else euler_rate_limit(self.control_period)
 
     def replace(self, **changes) -> FitConfig:
         """A copy with ``changes`` (validated again)."""

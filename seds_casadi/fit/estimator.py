@@ -15,9 +15,9 @@ import numpy as np
 from ..core.exceptions import InputError, NotCertifiedError, NotFittedError
 from ..core.log import progress, quiet
 from ..core.params import Boolean, Integer, IntegerRange, Options, validate
+from ..nlp.settings import RATE_BOUND
 from ..data.demos import Demos, check_samples, origin_attractor
 from ..data.states import state_inputs
-from ..nlp.settings import DEFAULT_MARGIN
 from ..verification.verify import verify
 from .config import CONSTRAINTS, SEED_MAX, FitConfig, seeds_in_range
 from .initial import DEFAULT_REG_COVAR
@@ -29,16 +29,19 @@ class SEDS:
 
     Parameters
     ----------
-    n_components : int or "bic"
-        ``K``; ``"bic"`` chooses it over ``k_range`` (eq. 22).
+    n_components : int, "auto" or "bic"
+        ``K``; ``"auto"`` chooses it over ``k_range`` as ``select`` says; ``"bic"`` by BIC
+        (eq. 22) whatever ``select`` is.
     objective : {"likelihood", "mse", "direction"}
     k_range : tuple of int
         Inclusive ``(k_min, k_max)`` for ``n_components="bic"``.
     n_starts : int
         EM seeds tried; the best certified result is kept.
-    margin : float
+    margin : float, optional
         Required ``Vdot <= -margin V`` per component, in 1/time of the data
-        (``-lambda_max(A_k + A_k^T)`` for ``P = I``).
+        (``-lambda_max(A_k + A_k^T)`` for ``P = I``); None:
+        :data:`~seds_casadi.nlp.settings.DEFAULT_MARGIN` times the data's own rate, so that
+        the same motion in other units gets the same model.
     encoding : {"auto", "minors", "cholesky"}
         Stability constraint encoding (docs/theory.md); ``"auto"``: Cholesky
         (:func:`~seds_casadi.model.encodings.resolve_encoding`); ``"minors"`` is the paper's.
@@ -79,6 +82,16 @@ class SEDS:
         (None: :data:`~seds_casadi.nlp.settings.DEFAULT_DENSITY_WEIGHT`; 0: eq. 21 alone).
     reg_covar : float
         EM's covariance floor, relative to the data variance.
+    select : {"bic", "validation"}
+        With ``n_components="auto"``: ``K`` by BIC, or ``K`` (and with ``lyapunov="auto"`` the
+        metric) by the rollouts on demos left out of the fit (needs ``Demos``).
+    rate_bound : float
+        The components' rates at most this times the data's own rate (RMS speed over RMS
+        distance to the target; :data:`~seds_casadi.nlp.settings.RATE_BOUND`).
+    control_period : float, optional
+        The step (time units of the data) the controller integrates the model with: rates are
+        bounded so that explicit Euler at that step stays stable, and the verification checks
+        it (default: the demos' median sample interval is checked, and not enforced).
 
     Attributes
     ----------
@@ -91,13 +104,14 @@ class SEDS:
     """
 
     def __init__(self, n_components=6, objective: str = "likelihood", *, k_range=(1, 10),
-                 n_starts: int = 1, margin: float = DEFAULT_MARGIN, encoding: str = "auto",
+                 n_starts: int = 1, margin: float | None = None, encoding: str = "auto",
                  lyapunov="identity", lyapunov_solve: str = "joint",
                  solver: str = "ipopt", solver_options: dict | None = None, random_state: int = 0,
                  reg_covar: float = DEFAULT_REG_COVAR, require_certified: bool = True,
                  verbose: bool = False, n_jobs: int = 1, warm_start: bool = False,
                  initial_guess: str = "regression", order: int = 1,
-                 density_weight: float | None = None):
+                 density_weight: float | None = None, control_period: float | None = None,
+                 select: str = "bic", rate_bound: float = RATE_BOUND):
         self.n_components = n_components
         self.objective = objective
         self.k_range = k_range
@@ -117,6 +131,9 @@ class SEDS:
         self.initial_guess = initial_guess
         self.order = order
         self.density_weight = density_weight
+        self.control_period = control_period
+        self.select = select
+        self.rate_bound = rate_bound
 
     # scikit-learn's parameter protocol, without depending on BaseEstimator
     @classmethod
@@ -157,7 +174,7 @@ class SEDS:
         if self.order == 2 and self.warm_start:
             raise InputError("Expected warm_start=False with order=2: a warm start from a "
                              "second-order model is not supported")
-        bic = self.n_components == "bic"
+        bic = self.n_components in ("bic", "auto")
         return FitConfig(
             n_components=None if bic else int(self.n_components),
             k_range=tuple(self.k_range) if bic else None, objective=self.objective,
@@ -165,7 +182,8 @@ class SEDS:
             encoding=self.encoding, lyapunov=self.lyapunov, lyapunov_solve=self.lyapunov_solve,
             solver=self.solver, solver_options=self.solver_options, reg_covar=self.reg_covar,
             initial_guess=self.initial_guess, density_weight=self.density_weight,
-            n_jobs=self.n_jobs, order=self.order)
+            n_jobs=self.n_jobs, order=self.order, control_period=self.control_period,
+            select="bic" if self.n_components == "bic" else self.select, rate_bound=self.rate_bound)
 
     def fit(self, X, Xd=None, attractor=None) -> SEDS:
         """Learn the model.
@@ -188,10 +206,12 @@ class SEDS:
         X, Xd, attractor, demos = _fit_inputs(X, Xd, attractor, self.order)
         init_model = getattr(self, "model_", None) if self.warm_start else None
         outcome = learn(X, Xd, attractor, config, log=progress if self.verbose else quiet,
-                        init_model=init_model)
-        report = verify(outcome.result.model, demos, margin=self.margin)
+                        init_model=init_model, demos=demos)
+        report = verify(outcome.result.model, demos, margin=outcome.result.margin,
+                        control_period=self.control_period)
         if self.require_certified and not report.certified:
             raise NotCertifiedError(f"verification refused the learned model: {report.statement}")
+        report.warn()
         self.fit_outcome_ = outcome
         self.solve_result_ = outcome.result
         self.verification_ = report
@@ -225,7 +245,7 @@ def _differs(default, value) -> bool:
 
 
 _ESTIMATOR_CONSTRAINTS = {
-    "n_components": (Integer(1), Options(("bic",))),
+    "n_components": (Integer(1), Options(("auto", "bic"))),
     "k_range": IntegerRange(1),
     "random_state": CONSTRAINTS["seed"],
     "require_certified": Boolean(),

@@ -5,16 +5,19 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from ..core.exceptions import InputError
 from ..core.log import quiet
+from ..data.demos import Demos
 from ..model.gmm import GMM
 from .config import FitConfig
 from .multistart import FitOutcome
 from .second_order import fit_states
 from .selection import fit_seds
+from .validation import select_by_validation
 
 
 def learn(X, Xd, attractor, config: FitConfig, *, log=quiet, log_dir: Path | None = None,
-          init_model: GMM | None = None) -> FitOutcome:
+          init_model: GMM | None = None, demos: Demos | None = None) -> FitOutcome:
     """Fit a SEDS model as ``config`` asks, of order ``config.order``.
 
     Parameters
@@ -28,10 +31,32 @@ def learn(X, Xd, attractor, config: FitConfig, *, log=quiet, log_dir: Path | Non
         Where the chosen solve's solver log is copied.
     init_model : GMM, optional
         A warm start (:func:`~seds_casadi.fit.warm_start.warm_start_fit`).
+    demos : Demos, optional
+        The demos ``X`` and ``Xd`` pool (states at order 2): ``select = "validation"`` needs
+        them, to leave some out.
 
     Returns
     -------
     FitOutcome
+        With ``validation``, the validation curve, when ``K`` was chosen by validation.
+
+    Raises
+    ------
+    InputError
+        ``select = "validation"`` without demos, with a warm start, or with fewer than 2 demos.
     """
+    if config.select == "validation" and init_model is None:
+        if demos is None:
+            raise InputError("Expected demos (not pooled arrays) for select = 'validation': "
+                             "it leaves demos out of the fit")
+        chosen, curve = select_by_validation(demos, config, _fit_one, log)
+        outcome = _fit_one(X, Xd, attractor, chosen, log=log, log_dir=log_dir)
+        outcome.validation = curve
+        return outcome
+    return _fit_one(X, Xd, attractor, config, log=log, log_dir=log_dir, init_model=init_model)
+
+
+def _fit_one(X, Xd, attractor, config: FitConfig, *, log=quiet, log_dir=None,
+             init_model=None) -> FitOutcome:
     fit = fit_states if config.order == 2 else fit_seds
     return fit(X, Xd, attractor, config, log=log, log_dir=log_dir, init_model=init_model)

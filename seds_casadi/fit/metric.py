@@ -166,7 +166,7 @@ def plan_metric(lyapunov, lyapunov_solve: str, X, Xd, attractor, seed: int = 0) 
     check("lyapunov", lyapunov, CONSTRAINTS["lyapunov"])
     check("lyapunov_solve", lyapunov_solve, CONSTRAINTS["lyapunov_solve"])
     d = np.asarray(X).shape[1]
-    if isinstance(lyapunov, str) and lyapunov == "identity":
+    if isinstance(lyapunov, str) and lyapunov in ("identity", "auto"):  # "auto" unvalidated: I
         return identity_plan(d)
     if isinstance(lyapunov, str):
         P = metric_from_data(X, Xd, attractor, seed=seed)

@@ -88,6 +88,9 @@ class FitOutcome:
         The :class:`~seds_casadi.fit.metric.MetricPlan` as solve.json has it.
     failed_k : dict[int, str]
         The ``K`` of a sweep whose every start failed, and why.
+    validation : dict, optional
+        The validation curve when ``K`` and ``P`` were chosen by validation
+        (:func:`~seds_casadi.fit.validation.select_by_validation`).
 
     Attributes
     ----------
@@ -114,6 +117,7 @@ class FitOutcome:
     wall_s: float = 0.0
     metric_plan: dict | None = None
     failed_k: dict = field(default_factory=dict)
+    validation: dict | None = None
 
     @property
     def n_components(self) -> int:
@@ -136,6 +140,7 @@ class FitOutcome:
             "lyapunov": self.metric_plan,
             "failed_k": {str(k): v for k, v in self.failed_k.items()},
             "bic_note": self.bic_note,
+            "validation": self.validation,
         }
 
     @property
@@ -214,7 +219,8 @@ def run_start(task: StartTask) -> tuple[SolveResult | None, str | None]:
             result = solve(X, Xd, task.attractor, initial, objective=c.objective,
                            margin=c.margin, encoding=c.encoding, solver=c.solver,
                            solver_options=c.solver_options, out_dir=task.out, problem=problem,
-                           seed=task.seed, p_role=task.p_role, log=task.log)
+                           seed=task.seed, p_role=task.p_role, log=task.log, max_rate=c.max_rate,
+                           rate_bound=c.rate_bound)
     except START_FAILURES as exc:
         return None, f"{type(exc).__name__}: {exc}"
     return result, None

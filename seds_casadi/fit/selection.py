@@ -124,6 +124,7 @@ def fit_seds(X, Xd, attractor, config: FitConfig, *, log=quiet, log_dir: Path | 
     FitOutcome
     """
     X, Xd, attractor = check_samples(X, Xd, attractor)
+    config = config.with_margin_for(X, Xd, attractor)
     plan = plan_fit(config, X.shape[0], X.shape[1], init_model)
     for note in plan.notes:
         warnings.warn(note, UserWarning, stacklevel=2)

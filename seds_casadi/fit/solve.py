@@ -41,7 +41,7 @@ from ..nlp.parametrize import (
     theta_from_model,
 )
 from ..nlp.problem import SEDSProblem, build_problem
-from ..nlp.settings import DEFAULT_MARGIN
+from ..nlp.settings import DEFAULT_MARGIN, RATE_BOUND
 from ..nlp.solvers import map_status
 from ..verification.certificate import is_certified
 from .result import SolveResult, ipopt_timing, iteration_history
@@ -71,7 +71,8 @@ def solve(X, Xd, attractor, initial: GMM, *, objective: str = "likelihood",
           margin: float = DEFAULT_MARGIN, encoding: str = "auto", solver: str = "ipopt",
           solver_options: dict | None = None, out_dir=None, strict: bool = False,
           problem: SEDSProblem | None = None, seed: int | None = None,
-          p_role: str = "identity", log=None) -> SolveResult:
+          p_role: str = "identity", log=None, max_rate: float | None = None,
+          rate_bound: float = RATE_BOUND) -> SolveResult:
     """Fit a SEDS model by solving the constrained NLP from a feasible initial guess.
 
     Parameters
@@ -105,6 +106,12 @@ def solve(X, Xd, attractor, initial: GMM, *, objective: str = "likelihood",
     log : callable, optional
         Gets a progress line about every second of a long solve (iteration, objective,
         constraint violation).
+    max_rate : float, optional
+        A bound on the components' rates (1/time, user units), below ``rate_bound`` times the
+        data's rate: from a control period ``h``, ``2 / h``.
+    rate_bound : float
+        The components' rate bound relative to the data's rate
+        (:data:`~seds_casadi.nlp.settings.RATE_BOUND`).
 
     Returns
     -------
@@ -125,7 +132,7 @@ def solve(X, Xd, attractor, initial: GMM, *, objective: str = "likelihood",
     problem = _matching_problem(problem, initial, X.shape[0], objective, encoding, margin, p_role)
     built = problem.solver(solver, solver_options)
     build_s = 0.0 if built.n_solves > 0 else time.perf_counter() - t_build  # cached: no build
-    setup = _Setup.create(problem, X, Xd, attractor, initial, margin)
+    setup = _Setup.create(problem, X, Xd, attractor, initial, margin, rate_bound, max_rate)
     f0, g0 = setup.eval_fg(setup.theta0)
     if g0.size and (g0[problem.minor_rows] < 0.5 * problem.delta).any():
         raise InputError(f"Initial guess has a stability minor {g0[problem.minor_rows].min():.3g} "
@@ -232,9 +239,12 @@ class _Setup:
     theta0: np.ndarray
     adjusted: list
     P: np.ndarray
+    lbx: np.ndarray
+    ubx: np.ndarray
 
     @classmethod
-    def create(cls, problem, X, Xd, attractor, initial, margin) -> _Setup:
+    def create(cls, problem, X, Xd, attractor, initial, margin, rate_bound=RATE_BOUND,
+               max_rate=None) -> _Setup:
         scaling = problem.scaling(X, Xd, attractor)
         P = initial.metric  # the NLP parameter of a "fixed" problem; the other roles ignore it
         p = problem.parameters(X, Xd, scaling, P)
@@ -242,7 +252,16 @@ class _Setup:
         theta0, adjusted = theta_from_model(scaling.model_to_scaled(initial), problem.layout,
                                             problem.cov_floor, margin * scaling.rate,
                                             problem.delta)
-        return cls(problem, X, Xd, initial, margin, scaling, p, Xs, Xds, theta0, adjusted, P)
+        if max_rate is not None:  # user units to scaled
+            rate_bound = min(rate_bound, max_rate * scaling.rate)
+        lbx, ubx = problem.bounds(theta0, rate_bound)
+        if problem.encoding == "cholesky":  # every theta is stable: the start moves into the box
+            clipped = np.clip(theta0, lbx, ubx)
+            if not np.array_equal(clipped, theta0):
+                adjusted = [*adjusted, f"start rates clipped to {rate_bound:.3g} x the data rate"]
+            theta0 = clipped
+        return cls(problem, X, Xd, initial, margin, scaling, p, Xs, Xds, theta0, adjusted, P,
+                   lbx, ubx)
 
     def to_model(self, theta) -> GMM:
         pr, layout = self.problem, self.problem.layout
@@ -295,8 +314,8 @@ def _run_solver(built, problem: SEDSProblem, setup: _Setup, solver: str, log=Non
     sqp_log = None
     t0 = time.perf_counter()
     error_text = ""
-    lbx, ubx = problem.bounds(setup.theta0)
-    args = dict(x0=setup.theta0, p=setup.p, lbx=lbx, ubx=ubx, lbg=problem.lbg, ubg=problem.ubg)
+    args = dict(x0=setup.theta0, p=setup.p, lbx=setup.lbx, ubx=setup.ubx, lbg=problem.lbg,
+                ubg=problem.ubg)
     try:
         with _interruptible(rec):
             if built.log_file is None:

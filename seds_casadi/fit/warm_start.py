@@ -62,7 +62,8 @@ def warm_start_fit(X, Xd, attractor, init_model: GMM, config: FitConfig, *, log=
             result = solve(X, Xd, attractor, initial, objective=config.objective,
                            margin=config.margin, encoding=config.encoding, solver=config.solver,
                            solver_options=config.solver_options, out_dir=Path(tmp), problem=problem,
-                           p_role=plan.p_role, log=None if log is quiet else log)
+                           p_role=plan.p_role, log=None if log is quiet else log,
+                           max_rate=config.max_rate, rate_bound=config.rate_bound)
         if log_dir is not None:
             copy_logs(Path(tmp), log_dir, result)
     result.info["warm_start"] = note

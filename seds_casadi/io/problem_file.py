@@ -36,7 +36,6 @@ from ..data.preprocess import VELOCITY_METHODS, preprocess
 from ..fit.config import CONSTRAINTS, SEED_MAX, FitConfig, seeds_in_range
 from ..model.gmm import GMM
 from ..nlp.layout import OBJECTIVES
-from ..nlp.settings import DEFAULT_MARGIN
 
 OBJECTIVE_KINDS = ("em", *OBJECTIVES)
 DATA_SOURCES = ("lasa", "npz", "csv")
@@ -84,13 +83,16 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "n_starts": Key(CONSTRAINTS["n_starts"], 1),
         "init": Key(Text()),
         "initial_guess": Key(CONSTRAINTS["initial_guess"], FitConfig.initial_guess),
+        "select": Key(CONSTRAINTS["select"], FitConfig.select),
     },
     "objective": {
         "kind": Key(Options(OBJECTIVE_KINDS), "em"),
         "density_weight": Key(CONSTRAINTS["density_weight"][0]),
     },
     "constraints": {
-        "margin": Key(CONSTRAINTS["margin"]),
+        "margin": Key(CONSTRAINTS["margin"][0]),
+        "control_period": Key(CONSTRAINTS["control_period"][0]),
+        "rate_bound": Key(CONSTRAINTS["rate_bound"], FitConfig.rate_bound),
         "encoding": Key(CONSTRAINTS["encoding"], FitConfig.encoding),
         "lyapunov": Key(CONSTRAINTS["lyapunov"], FitConfig.lyapunov),
         "lyapunov_solve": Key(CONSTRAINTS["lyapunov_solve"], FitConfig.lyapunov_solve),
@@ -141,11 +143,13 @@ class ProblemSpec:
             return FitConfig(
                 n_components=m["n_components"], k_range=m["k_range"],
                 objective=self["objective"]["kind"], n_starts=m["n_starts"], seed=m["seed"],
-                margin=DEFAULT_MARGIN if c["margin"] is None else c["margin"],
+                margin=c["margin"],
                 encoding=c["encoding"], lyapunov=c["lyapunov"], lyapunov_solve=c["lyapunov_solve"],
                 solver=sv["name"], solver_options=dict(options) or None, reg_covar=m["reg_covar"],
                 initial_guess=m["initial_guess"], density_weight=self["objective"]["density_weight"],
-                n_jobs=sv["n_jobs"], order=self["data"]["order"])
+                n_jobs=sv["n_jobs"], order=self["data"]["order"],
+                control_period=c["control_period"], select=m["select"],
+                rate_bound=c["rate_bound"])
         except InputError as exc:
             raise ProblemFileError(f"{self.path}: {exc}") from None
 

@@ -8,6 +8,8 @@ set of that size and every initial guess.
 
 from __future__ import annotations
 
+import math
+
 import json
 from dataclasses import dataclass, field
 
@@ -26,18 +28,12 @@ from .settings import (
     DEFAULT_DELTA,
     DEFAULT_DENSITY_WEIGHT,
     DEFAULT_MARGIN,
+    RATE_BOUND,
     SOLVERS,
     check_density_weight,
 )
 from .solvers import BuiltSolver, build_solver
 
-RATE_BOUND = 1e3
-"""Bound on the entries of ``A_k`` (scaled units, where the data's typical rate is ~1).
-
-Without it the likelihood is unbounded: a component on a few nearly deterministic samples
-drives ``|A_k|`` (hence ``Sigma_xd = A Sigma_x A^T + Sigma_r``) to ~1e6 and the joint
-covariance loses numerical definiteness (measured on LASA Angle, K = 6).
-"""
 LOGIT_BOUND = float(np.log(1e6))
 """Bound on the prior logits (the last is 0): priors stay within a ratio of 1e6 of each other.
 
@@ -152,30 +148,32 @@ class SEDSProblem:
         return self.parameter_vector.assemble(Xs, Xds, np.zeros(d), P,
                                               self.margin * scaling.rate)
 
-    def bounds(self, theta0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Box bounds on ``theta``: prior logits within LOGIT_BOUND, ``A_k`` entries (or their
-        factors) within RATE_BOUND.
+    def bounds(self, theta0: np.ndarray, rate_bound: float = RATE_BOUND) -> tuple[np.ndarray, np.ndarray]:
+        """Box bounds on ``theta``: prior logits within LOGIT_BOUND, the rates of ``A_k``
+        within ``rate_bound`` (scaled units; see :data:`RATE_BOUND`).
 
-        Widened to contain ``theta0`` so that a feasible initial guess stays feasible.
+        Parameters
+        ----------
+        theta0 : ndarray, shape (layout.size,)
+            The start. The logits' box, and with the minors encoding the rates' box, is widened to
+            contain it so that a feasible start stays feasible; with the Cholesky encoding
+            every ``theta`` is stable, and a start outside the box is moved into it.
+        rate_bound : float
+            The bound (at most :data:`RATE_BOUND`; a control period asks for less).
         """
         lbx, ubx = np.full(self.layout.size, -np.inf), np.full(self.layout.size, np.inf)
         n_logits = self.layout.n_components - 1
         if n_logits:
             b = max(LOGIT_BOUND, 1.5 * float(np.abs(theta0[:n_logits]).max()))
             lbx[:n_logits], ubx[:n_logits] = -b, b
-        d = self.layout.n_dims
-        bound = RATE_BOUND if self.encoding == "minors" else np.sqrt(RATE_BOUND)
+        boxes = rate_boxes(self.layout.n_dims, self.encoding, rate_bound)
         for k in range(self.layout.n_components):
-            sl = self.layout.component_slices(k)["a"]
-            # cholesky encoding: the d(d+1)/2 factor entries enter A squared
-            n_sq = d * d if self.encoding == "minors" else d * (d + 1) // 2
-            idx = np.arange(sl.start, sl.start + n_sq)
-            b = max(bound, 1.5 * float(np.abs(theta0[idx]).max()))
-            lbx[idx], ubx[idx] = -b, b
-            rest = np.arange(sl.start + n_sq, sl.stop)
-            if rest.size:
-                b = max(RATE_BOUND, 1.5 * float(np.abs(theta0[rest]).max()))
-                lbx[rest], ubx[rest] = -b, b
+            start = self.layout.component_slices(k)["a"].start
+            for offset, size, b in boxes:
+                idx = np.arange(start + offset, start + offset + size)
+                if self.encoding == "minors":
+                    b = max(b, 1.5 * float(np.abs(theta0[idx]).max()))
+                lbx[idx], ubx[idx] = -b, b
         # a joint metric's factor needs no box: its trace is fixed by an equality constraint
         return lbx, ubx
 
@@ -196,6 +194,25 @@ class SEDSProblem:
         if key not in self._solvers:
             self._solvers[key] = build_solver(self, solver, options)
         return self._solvers[key]
+
+
+def rate_boxes(d: int, encoding: str, rate_bound: float) -> list[tuple[int, int, float]]:
+    """``(offset, size, bound)`` of the boxes on one component's ``A`` entries of ``theta``.
+
+    Minors: the ``d^2`` entries of ``A_k`` within ``rate_bound``.  Cholesky: ``A = P^-1 (-L L^T
+    - ... + S - S^T)``; ``|L|_F^2 <= rate_bound`` bounds the symmetric part's norm and
+    ``|S - S^T|_F <= rate_bound`` the skew part's, by boxes on their entries.
+
+    >>> [(o, n, round(b, 3)) for o, n, b in rate_boxes(2, "cholesky", 50.0)]
+    [(0, 3, 4.082), (3, 1, 35.355)]
+    """
+    if encoding == "minors":
+        return [(0, d * d, rate_bound)]
+    n_tri, n_skew = d * (d + 1) // 2, d * (d - 1) // 2
+    boxes = [(0, n_tri, math.sqrt(rate_bound / n_tri))]
+    if n_skew:
+        boxes.append((n_tri, n_skew, rate_bound / math.sqrt(2.0 * n_skew)))
+    return boxes
 
 
 def resolve_density_weight(objective: str, density_weight: float | None) -> float:

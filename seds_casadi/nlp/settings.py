@@ -14,11 +14,42 @@ the residual part and no cheaper per iteration (both come from the same natural-
 products), it ends at "acceptable" accuracy on small synthetic problems and reached worse
 local minima on LASA CShape and Sine (docs/theory.md section 5)."""
 DEFAULT_MARGIN = 1e-3
-"""Default stability margin ``m`` of ``Vdot <= -m V`` per component in user units (1/time);
-with ``P = I``, ``-lambda_max(A_k + A_k^T)``.
+"""Default stability margin ``m`` of ``Vdot <= -m V`` per component, relative to the data's own
+rate (RMS speed over RMS distance to the target, :func:`data_rate`): the margin in user units
+(1/time) is ``DEFAULT_MARGIN * data_rate``; with ``P = I``, ``-lambda_max(A_k + A_k^T)``.
 
 Small on purpose: it only has to keep certificates away from the boundary where
-round-off decides (LASA rates are ~0.1-10 1/s); a larger margin trades accuracy for speed.
+round-off decides (LASA rates are ~0.1-10 times the data rate); a larger margin trades accuracy
+for speed.  Relative, so that the same motion in other units gets the same model: an absolute
+1e-3 1/h is nothing in mm/s and dominates a motion recorded in micrometres and hours.
+"""
+
+
+def data_rate(X: np.ndarray, Xd: np.ndarray, attractor: np.ndarray) -> float:
+    """The data's own rate (1/time): RMS speed over RMS distance to the target, per axis.
+
+    Parameters
+    ----------
+    X, Xd : ndarray, shape (n_samples, n_dims)
+    attractor : ndarray, shape (n_dims,)
+    """
+    from .scaling import Scaling
+
+    return 1.0 / Scaling.from_data(np.asarray(X, float), np.asarray(Xd, float),
+                                   np.asarray(attractor, float)).rate
+RATE_BOUND = 50.0
+"""Bound on the rates of ``A_k`` in scaled units, i.e. relative to the data's own rate (RMS
+speed over RMS distance to the target).
+
+Without a bound the likelihood is unbounded: a component on a few nearly deterministic samples
+drives ``|A_k|`` (hence ``Sigma_xd = A Sigma_x A^T + Sigma_r``) to ~1e6 and the joint
+covariance loses numerical definiteness (measured on LASA Angle, K = 6).  With the earlier
+bound of 1e3 on the entries, SEDS-MSE fits with a learned ``P`` put components of prior 0.002
+at rates of ~4e3 (LASA Khamesh, JShape): peak speeds of 100-1000x the demos' in the data box
+and fields no fixed-step controller integrates.  SEDS-Likelihood K = 6 fits of the 26 LASA
+single shapes use at most 20 (largest ``|A_k|_2`` per shape 2.3-19.6, median 5.8).
+With the Cholesky encoding the bound is on ``|A_k|``'s symmetric and skew parts (through the
+entries of their factors); with minors it is on the entries of ``A_k``.
 """
 DEFAULT_DELTA = 1e-8
 """Floor of the Sylvester minors of ``-(P A + A^T P) - margin P``, scaled units (rate^j)."""

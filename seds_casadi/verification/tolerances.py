@@ -35,6 +35,18 @@ SETTLE_STEPS = 400  # Euler steps that carry those ends on to where they settle
 SPEED_SPIKE_FACTOR = 3.0  # flag speeds above this * the demos' peak speed (a warning, not a failure)
 SPIKE_PATH_POINTS = 8  # points per segment of the dense path between consecutive training points
 
+# reproduction (does the model follow its demos?)
+REPRO_REACH_REL = 1e-2  # a rollout reaches the target within this * L ...
+REPRO_TIME_FACTOR = 2.0  # ... by this * its demo's duration
+REPRO_DTW_REL = 0.2  # poor when DTW per point (rollout at the demo times vs the demo) > this * L;
+# measured 0.01-0.3 L for SEDS-Likelihood K = 6 on 13 LASA shapes (Sharpc the 0.3)
+REPRO_PERTURB_REL = 2e-2  # perturbed starts this * L from each demo's start ...
+REPRO_N_PERTURBED = 4  # ... this many per demo, which must reach the target too
+
+# speed and stiffness over the data box
+STIFFNESS_SAMPLES = 2048  # points of the data box (and of the demos) where the Jacobian is taken
+SPEED_BOX_SAMPLES = 16_384  # points of the data box where the speed is sampled
+
 TOLERANCES = {
     "OFFSET_TOL_REL": OFFSET_TOL_REL,
     "NEGDEF_TOL_REL": NEGDEF_TOL_REL,
@@ -56,5 +68,12 @@ TOLERANCES = {
     "SETTLE_STEPS": SETTLE_STEPS,
     "SPEED_SPIKE_FACTOR": SPEED_SPIKE_FACTOR,
     "SPIKE_PATH_POINTS": SPIKE_PATH_POINTS,
+    "REPRO_REACH_REL": REPRO_REACH_REL,
+    "REPRO_TIME_FACTOR": REPRO_TIME_FACTOR,
+    "REPRO_DTW_REL": REPRO_DTW_REL,
+    "REPRO_PERTURB_REL": REPRO_PERTURB_REL,
+    "REPRO_N_PERTURBED": REPRO_N_PERTURBED,
+    "STIFFNESS_SAMPLES": STIFFNESS_SAMPLES,
+    "SPEED_BOX_SAMPLES": SPEED_BOX_SAMPLES,
 }
 """Name -> value of every tolerance above (written into each verify.json)."""

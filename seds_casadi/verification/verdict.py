@@ -3,13 +3,16 @@
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+from ..core.exceptions import QualityWarning
 from ..core.fileio import jsonable
 from ..model.lyapunov import condition_number, describe, is_identity
 from ..simulate.plan import RolloutResult
+from .reproduction import describe_poor
 from .tolerances import TOLERANCES
 
 VERDICT_CERTIFIED = "certified globally asymptotically stable (Theorem 1)"
@@ -63,7 +66,13 @@ class VerificationReport:
     metric_search : dict, optional
         ``verify --lyapunov search``'s outcome.
     speed_check : dict, optional
-        Peak speeds against the demos'.
+        Peak speeds against the demos', between training points and along the demo rollouts.
+    stiffness : dict, optional
+        Peak speed and Jacobian spectral radius over the data box
+        (:func:`~seds_casadi.verification.stiffness.speed_and_stiffness`).
+    reproduction : dict, optional
+        Rollouts from the demos' starts and near them
+        (:func:`~seds_casadi.verification.reproduction.reproduction_check`).
     warnings : list of str
     """
 
@@ -83,6 +92,8 @@ class VerificationReport:
     metric: np.ndarray | None = None
     metric_search: dict | None = None
     speed_check: dict | None = None
+    stiffness: dict | None = None
+    reproduction: dict | None = None
     warnings: list = field(default_factory=list)
 
     def __post_init__(self):
@@ -105,6 +116,16 @@ class VerificationReport:
         return "certified" if self.certified else "not certified"
 
     @property
+    def reproduces(self) -> bool | None:
+        """Whether every demo is reproduced (None: not checked, e.g. without demos)."""
+        return None if self.reproduction is None else bool(self.reproduction["ok"])
+
+    @property
+    def poor_demos(self) -> list:
+        """The numbers (from 0) of the demos reproduced poorly."""
+        return [] if self.reproduction is None else list(self.reproduction["poor"])
+
+    @property
     def failed_checks(self) -> list:
         return [c for c in self.checks if not c.passed]
 
@@ -113,7 +134,10 @@ class VerificationReport:
         """One precise sentence: what was proven, or what evidence was found."""
         if self.certified:
             text = VERDICT_CERTIFIED if is_identity(self.metric) else VERDICT_CERTIFIED_METRIC
-            return text + "".join(f"; warning: {w}" for w in self.warnings)
+            if self.poor_demos:
+                text += "; reproduction poor on demos " + ", ".join(map(str, self.poor_demos))
+            others = [w for w in self.warnings if not w.startswith("reproduction poor")]
+            return text + "".join(f"; warning: {w}" for w in others)
         failed = [c for c in self.failed_checks if c.kind == "sampled"]
         if not self.is_gmm:
             head = "not certified (a plain vector field has no Theorem 1 certificate)"
@@ -124,6 +148,23 @@ class VerificationReport:
         if failed:
             return head + "; counter-evidence: " + ", ".join(c.name for c in failed) + tail
         return head + "; sampled checks: no counter-evidence found, not certified" + tail
+
+    @property
+    def quality_lines(self) -> list:
+        """One line per way the model fails its users while it may be certified: poor
+        reproduction (naming the demos), speed or stiffness past the thresholds."""
+        lines = []
+        if self.poor_demos:
+            head = "certified" if self.certified else "not certified"
+            lines.append(f"{head}; reproduction poor on demos {', '.join(map(str, self.poor_demos))}: "
+                         + describe_poor(self.reproduction))
+        lines += [w for w in self.warnings if not w.startswith("reproduction poor")]
+        return lines
+
+    def warn(self) -> None:
+        """Issue each of :attr:`quality_lines` as a :class:`~seds_casadi.core.exceptions.QualityWarning`."""
+        for line in self.quality_lines:
+            warnings.warn(line, QualityWarning, stacklevel=2)
 
     def summary(self) -> str:
         """A few human-readable lines."""
@@ -149,6 +190,17 @@ class VerificationReport:
         if sc is not None:
             lines.append(f"Peak speed: {sc['max_speed']:.4g} ({sc['where']}), {sc['ratio']:.3g}x the "
                          f"demos' peak {sc['demo_peak_speed']:.4g}" + (" (flagged)" if sc["flagged"] else ""))
+        st = self.stiffness
+        if st is not None:
+            lines.append(f"Data box: peak speed {st['peak_speed']:.4g}"
+                         + (f" ({st['peak_ratio']:.3g}x the demos')" if st["peak_ratio"] is not None else "")
+                         + f", Jacobian spectral radius {st['spectral_radius']:.4g} 1/time, explicit "
+                         f"Euler stable up to step {st['euler_step_max']:.3g}")
+        if self.reproduction is not None:
+            rows = self.reproduction["demos"]
+            lines.append(f"Reproduction: {sum(not r['poor'] for r in rows)}/{len(rows)} demos good"
+                         + ("" if self.reproduction["ok"] else
+                            " (poor: " + ", ".join(map(str, self.poor_demos)) + ")"))
         lines += [f"Warning: {w}" for w in self.warnings]
         return "\n".join(lines)
 
@@ -168,6 +220,9 @@ class VerificationReport:
             "rollouts": self.rollouts,
             "spurious_equilibria": self.spurious_equilibria,
             "speed_check": self.speed_check,
+            "stiffness": self.stiffness,
+            "reproduction": self.reproduction,
+            "reproduces": self.reproduces,
             "warnings": self.warnings,
             "attractor_jacobian": self.attractor_jacobian,
             "extent": self.extent,

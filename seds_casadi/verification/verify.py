@@ -42,6 +42,8 @@ from .evidence import (
     vdot_stats,
     worth_extending,
 )
+from .reproduction import describe_poor, reproduction_check
+from .stiffness import speed_and_stiffness
 from .tolerances import (
     ATTRACTOR_EQ_TOL_REL,
     ROLLOUT_EXTEND_FACTOR,
@@ -56,7 +58,7 @@ from .verdict import Check, VerificationReport
 def verify(model_or_field, demos: Demos | None = None, *, attractor=None, margin: float = 0.0,
            n_vdot_samples: int = 100_000, box_scale: float = 3.0, far_scale: float = 100.0,
            n_random_starts: int = 64, seed: int = 0, rollouts: bool = True,
-           P=None) -> VerificationReport:
+           P=None, control_period: float | None = None) -> VerificationReport:
     """Verify the stability of a GMM (certificate + sampled checks) or any vector field.
 
     The Lyapunov function is the GMM's own, ``V = e^T P e`` with ``P = model.metric``; for a
@@ -88,6 +90,9 @@ def verify(model_or_field, demos: Demos | None = None, *, attractor=None, margin
         Run the rollout and spurious-equilibrium checks.
     P : array_like, shape (n_dims, n_dims), optional
         The Lyapunov metric for the sampled checks of a plain vector field (a GMM uses its own).
+    control_period : float, optional
+        The step (time units of the data) a controller integrates the model with: explicit
+        Euler must be stable at it over the data box; default the demos' median sample interval.
 
     Returns
     -------
@@ -132,16 +137,35 @@ def verify(model_or_field, demos: Demos | None = None, *, attractor=None, margin
             n_random_starts, seed)
         checks += roll_checks
         timings["rollouts"] = time.perf_counter() - t0
-    spikes = speed_spikes(f, demos, result, roll_stats.get("n_demo", 0))
+    t0 = time.perf_counter()
+    quality = _quality_evidence(f, demos, extent, attractor, seed, control_period, result,
+                                roll_stats.get("n_demo", 0), rollouts)
+    timings["speed_and_reproduction"] = time.perf_counter() - t0
     timings["total"] = time.perf_counter() - t_all
     settings = {"margin": float(margin), "n_vdot_samples": n_vdot_samples, "box_scale": box_scale,
                 "far_scale": far_scale, "n_random_starts": n_random_starts, "seed": seed,
-                "rollouts": rollouts, "median_speed": speed}
+                "rollouts": rollouts, "median_speed": speed, "control_period": control_period}
     if demos is not None:
         settings["training_samples_away"] = _samples_away(demos, attractor, P)
     return VerificationReport(certified, is_gmm, checks, components, vdot, roll_stats, spurious,
                               attractor, attractor_jacobian, extent, settings, timings, result, P,
-                              speed_check=spikes, warnings=_speed_warnings(spikes))
+                              **quality)
+
+
+def _quality_evidence(f, demos, extent, attractor, seed, control_period, result, n_demo,
+                      rollouts) -> dict:
+    """What a stable model may still get wrong: speed spikes, stiffness, reproduction; the
+    :class:`VerificationReport` fields ``speed_check``, ``stiffness``, ``reproduction``, ``warnings``."""
+    spikes = speed_spikes(f, demos, result, n_demo)
+    length = extent["radius"]
+    stiff = speed_and_stiffness(f, extent["data_lo"], extent["data_hi"], demos, length, seed,
+                                control_period)
+    repro = (reproduction_check(f, demos, attractor, length, seed=seed)
+             if demos is not None and rollouts else None)
+    warnings = _speed_warnings(spikes) + stiff["flags"]
+    if repro is not None and not repro["ok"]:
+        warnings.append("reproduction poor: " + describe_poor(repro))
+    return {"speed_check": spikes, "stiffness": stiff, "reproduction": repro, "warnings": warnings}
 
 
 def _probe(f, attractor: np.ndarray) -> np.ndarray:

@@ -158,8 +158,12 @@ def test_warnings_are_one_line_each(tmp_path, capsys):
     assert code in (0, 1)
     err = capsys.readouterr().err.splitlines()
     warn = [ln for ln in err if ln.startswith("seds-casadi: warning: ")]
-    assert len(warn) == 1 and not any("Warning" in ln for ln in err)
-    assert "the target used is [0. 0.] (given)" in warn[0] and "target = [...]" in warn[0]
+    assert not any("Warning" in ln for ln in err)  # no class names, no source lines
+    data = [ln for ln in warn if "the target used is" in ln]
+    assert len(data) == 1 and "the target used is [0. 0.] (given)" in data[0] and "target = [...]" in data[0]
+    # the model is not this data's: the reproduction verdict says so, once per finding
+    assert any("reproduction poor on demos" in ln for ln in warn)
+    assert len(warn) == len(set(warn))
 
 
 def test_sigterm_during_solve_exits_130_and_leaves_nothing(tmp_path):

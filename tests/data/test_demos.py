@@ -41,3 +41,16 @@ def test_origin_attractor_warns_when_the_data_do_not_end_there():
     with warnings.catch_warnings():
         warnings.simplefilter("error", DataWarning)
         origin_attractor(X - X[-1])  # ends at the origin: no warning
+
+
+def test_rescaled_demos_change_units_and_refuse_bad_factors():
+    from seds_casadi.data.synthetic import synthetic_linear
+
+    demos = synthetic_linear(-np.eye(2), [1.0, 2.0], [[3.0, 1.0]], n_steps=20)
+    out = demos.rescaled(1e3, 1 / 3600)
+    np.testing.assert_allclose(out.demos[0].positions, 1e3 * demos.demos[0].positions)
+    np.testing.assert_allclose(out.demos[0].velocities, 3.6e6 * demos.demos[0].velocities)
+    np.testing.assert_allclose(out.demos[0].times, demos.demos[0].times / 3600)
+    np.testing.assert_allclose(out.target, [1e3, 2e3])
+    with pytest.raises(InputError, match="time as a positive factor"):
+        demos.rescaled(1.0, 0.0)

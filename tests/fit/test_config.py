@@ -10,7 +10,8 @@ from seds_casadi.fit.config import CONSTRAINTS, SEED_MAX, FitConfig
 def test_defaults_are_valid_and_every_field_is_declared():
     config = FitConfig(n_components=3)
     assert set(CONSTRAINTS) == set(config.to_dict())
-    assert config.margin == pytest.approx(1e-3) and isinstance(config.margin, float)
+    assert config.margin is None  # resolved against the data: DEFAULT_MARGIN times its rate
+    assert isinstance(FitConfig(n_components=3, margin=1).margin, float)
     assert FitConfig(k_range=[1, 4]).k_range == (1, 4)
 
 
@@ -19,7 +20,7 @@ def test_defaults_are_valid_and_every_field_is_declared():
     ({"n_components": 0}, "n_components as an integer >= 1 or None, got 0"),
     ({"k_range": (3, 1)}, r"k_range as \[k_min, k_max\]"),
     ({"margin": -1}, "margin as a finite number >= 0"),
-    ({"lyapunov": "learnt"}, "lyapunov as one of 'identity', 'learned' or a square matrix"),
+    ({"lyapunov": "learnt"}, "lyapunov as one of 'identity', 'learned', 'auto' or a square matrix"),
     ({"solver_options": [("tol", 1)]}, "solver_options as a dict or None"),
     ({"order": 3}, r"order as 1 \(first-order motion\) or 2"),
     ({"seed": SEED_MAX, "n_starts": 2}, r"seed \+ n_starts - 1 <= 4294967295"),

@@ -68,7 +68,7 @@ def test_unknown_keyword_arguments_are_rejected():
 
 @pytest.mark.parametrize("kwargs, args, match", [
     ({"objective": "em"}, (DEMOS,), "objective as one of 'likelihood', 'mse', 'direction', got 'em'"),
-    ({"n_components": 0}, (DEMOS,), "n_components as an integer >= 1 or 'bic'"),
+    ({"n_components": 0}, (DEMOS,), "n_components as an integer >= 1 or one of 'auto', 'bic'"),
     ({}, (DEMOS.X,), "Expected Xd"),
     ({}, (DEMOS.X, DEMOS.Xd[:-1]), "Xd with shape"),
     ({}, (DEMOS.X, DEMOS.Xd, [0.0]), "attractor with shape"),
@@ -85,12 +85,12 @@ def test_bad_fit_inputs(kwargs, args, match):
     ({"random_state": -1}, r"random_state as an integer in 0\.\.4294967295, got -1"),
     ({"random_state": 2**32 - 1, "n_starts": 2}, r"random_state \+ n_starts - 1 <= 4294967295 \(2\*\*32 - 1"),
     ({"random_state": 1.5}, "random_state as an integer"),
-    ({"margin": "big"}, r"margin as a finite number >= 0, got 'big'"),
-    ({"margin": float("nan")}, "margin as a finite number >= 0, got nan"),
+    ({"margin": "big"}, r"margin as a finite number >= 0 or None, got 'big'"),
+    ({"margin": float("nan")}, "margin as a finite number >= 0 or None, got nan"),
     ({"reg_covar": -1}, "reg_covar as a finite number >= 0, got -1"),
     ({"n_components": "bic", "k_range": (1,)}, r"k_range as \[k_min, k_max\] .*got \(1,\)"),
     ({"n_components": "bic", "k_range": (3, 2)}, "1 <= k_min <= k_max"),
-    ({"n_components": True}, "n_components as an integer >= 1 or 'bic'"),
+    ({"n_components": True}, "n_components as an integer >= 1 or one of 'auto', 'bic'"),
     ({"n_starts": 0}, "n_starts as an integer >= 1, got 0"),
     ({"encoding": "lmi"}, "encoding as one of 'auto', 'minors', 'cholesky', got 'lmi'"),
     ({"initial_guess": "em"}, "initial_guess as one of 'regression', 'algorithm1', got 'em'"),
@@ -146,7 +146,7 @@ def test_identity_metric_reproduces_the_solve_before_the_stability_module():
     demos = protocol_p1(load_lasa("Angle"))
     em = fit_em(demos.X, demos.Xd, 6, attractor=demos.target, random_state=0)
     result = solve(demos.X, demos.Xd, demos.target, stabilize(em, demos.target, margin=1e-3),
-                   encoding="minors")
+                   encoding="minors", rate_bound=1e3)  # the rate bound of that time
     # 81 iterations until the structured gradient (grad_f) changed the rounding; same optimum
     assert result.status == "optimal" and result.iterations == 77
     assert abs(result.objective_value - 12.947249657902104) <= 1e-8  # this deterministic solve's optimum
@@ -180,7 +180,7 @@ def test_given_metric_is_used_and_bad_ones_refused():
     P = np.diag([1.0, 100.0])
     est = SEDS(n_components=1, lyapunov=P).fit(demos)
     np.testing.assert_allclose(est.model_.metric, P * 2 / np.trace(P))
-    with pytest.raises(InputError, match="lyapunov as one of 'identity', 'learned' or a square matrix"):
+    with pytest.raises(InputError, match="lyapunov as one of 'identity', 'learned', 'auto' or a square matrix"):
         SEDS(n_components=1, lyapunov="learnt").fit(demos)
     with pytest.raises(InputError, match="positive definite"):
         SEDS(n_components=1, lyapunov=-np.eye(2)).fit(demos)
