@@ -19,8 +19,10 @@ from .errors import (
     EXIT_INPUT,
     EXIT_INTERNAL,
     EXIT_INTERRUPTED,
+    clear_signals,
     error_message,
     exit_code,
+    note_signal,
     write_error_log,
 )
 from .inputs import DATA_KINDS, number
@@ -204,8 +206,10 @@ def _terminate_as_interrupt():
     import signal
 
     def handler(signum, frame):
+        note_signal(signum)
         raise Terminated(f"signal {signum}")
 
+    clear_signals()
     try:
         previous = signal.signal(signal.SIGTERM, handler)
     except ValueError:  # not the main thread (e.g. a test runner's worker): leave it alone

@@ -29,3 +29,20 @@ def test_outcome_code_and_the_error_record():
     assert record == {"code": 4, "stage": "report", "message": error_message(info.value),
                       "type": "ZeroDivisionError"}
     assert record["message"].startswith("internal error, a bug in seds-casadi")
+
+
+def test_a_signal_whose_exception_was_lost_ends_the_run_at_the_stage_end():
+    from seds_casadi.app.errors import clear_signals, note_signal, stage
+    from seds_casadi.core.exceptions import Terminated
+
+    with stage("solve"):
+        pass  # no signal: nothing happens
+    note_signal(15)  # as the SIGTERM handler does, before its exception is swallowed
+    try:
+        with pytest.raises(Terminated, match="signal 15"):
+            with stage("solve"):
+                pass
+    finally:
+        clear_signals()
+    with stage("solve"):
+        pass
