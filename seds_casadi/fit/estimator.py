@@ -15,9 +15,9 @@ import numpy as np
 from ..core.exceptions import InputError, NotCertifiedError, NotFittedError
 from ..core.log import progress, quiet
 from ..core.params import Boolean, Integer, IntegerRange, Options, validate
-from ..nlp.settings import RATE_BOUND
 from ..data.demos import Demos, check_samples, origin_attractor
 from ..data.states import state_inputs
+from ..nlp.settings import RATE_BOUND
 from ..verification.verify import verify
 from .config import CONSTRAINTS, SEED_MAX, FitConfig, seeds_in_range
 from .initial import DEFAULT_REG_COVAR

@@ -8,9 +8,8 @@ set of that size and every initial guess.
 
 from __future__ import annotations
 
-import math
-
 import json
+import math
 from dataclasses import dataclass, field
 
 import casadi as ca

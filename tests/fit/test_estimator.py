@@ -180,7 +180,8 @@ def test_given_metric_is_used_and_bad_ones_refused():
     P = np.diag([1.0, 100.0])
     est = SEDS(n_components=1, lyapunov=P).fit(demos)
     np.testing.assert_allclose(est.model_.metric, P * 2 / np.trace(P))
-    with pytest.raises(InputError, match="lyapunov as one of 'identity', 'learned', 'auto' or a square matrix"):
+    expected = "lyapunov as one of 'identity', 'learned', 'auto' or a square matrix"
+    with pytest.raises(InputError, match=expected):
         SEDS(n_components=1, lyapunov="learnt").fit(demos)
     with pytest.raises(InputError, match="positive definite"):
         SEDS(n_components=1, lyapunov=-np.eye(2)).fit(demos)

@@ -64,7 +64,8 @@ BAD = [
     (GOOD.replace("trim_speed = 1.0", "trim_speed = true"), "trim_speed: expected"),
     ("[data\nsource=1", "not valid TOML"),
     (GOOD + '[constraints]\nlyapunov = "learnt"\n',
-     "lyapunov: expected one of 'identity', 'learned', 'auto' or a square matrix of finite numbers, got 'learnt'"),
+     "lyapunov: expected one of 'identity', 'learned', 'auto' or a square matrix of finite numbers, "
+     "got 'learnt'"),
     (GOOD + "[constraints]\nlyapunov = [[1.0, 0.0]]\n", "lyapunov: expected .*square matrix"),
     (GOOD + '[constraints]\nlyapunov_solve = "both"\n', "lyapunov_solve: expected one of"),
     ("title = 1\n" + GOOD, "top-level key 'title'"),
