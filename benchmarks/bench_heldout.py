@@ -40,17 +40,22 @@ REACH_FRACTION = 0.01
 
 CONFIGS = {
     "likelihood-k6-identity": ("SEDS-Likelihood, K = 6, P = I",
-                               dict(n_components=6, objective="likelihood")),
-    "likelihood-k6-learned": ("SEDS-Likelihood, K = 6, learned P",
+                               dict(n_components=6, objective="likelihood", lyapunov="identity")),
+    "likelihood-k6-learned": ("SEDS-Likelihood, K = 6, learned P (the default: SEDS())",
                               dict(n_components=6, objective="likelihood", lyapunov="learned")),
+    "likelihood-bic-learned": ("SEDS-Likelihood, K by BIC over 1..10, learned P",
+                               dict(n_components="bic", objective="likelihood", lyapunov="learned")),
     "mse-bic-learned": ("SEDS-MSE, K by BIC (EM), learned P",
                         dict(n_components="bic", objective="mse", lyapunov="learned")),
-    "mse-k6-identity": ("SEDS-MSE, K = 6, P = I", dict(n_components=6, objective="mse")),
+    "mse-k6-identity": ("SEDS-MSE, K = 6, P = I", dict(n_components=6, objective="mse",
+                                                       lyapunov="identity")),
     "mse-k6-learned": ("SEDS-MSE, K = 6, learned P", dict(n_components=6, objective="mse",
                                                          lyapunov="learned")),
     "mse-k6-learned-rate1e3": ("SEDS-MSE, K = 6, learned P, rate bound 1e3 (the earlier bound)",
                                dict(n_components=6, objective="mse", lyapunov="learned",
                                     rate_bound=1e3)),
+    "rollout-k6-learned": ("SEDS-Likelihood, K = 6, learned P, refined by rollouts",
+                           dict(n_components=6, objective="rollout", lyapunov="learned")),
     "likelihood-k6-auto-validation": ("SEDS-Likelihood, K = 6, P by validation",
                                       dict(n_components=6, lyapunov="auto", select="validation")),
 }
@@ -135,26 +140,38 @@ def _mean(rows, key) -> float | None:
     return statistics.fmean(vals) if vals else None
 
 
+def _big(x: float) -> str:
+    """A DTWD: whole numbers, or 3 digits once a diverging rollout has made it astronomical."""
+    return f"{x:.0f}" if x < 1e7 else f"{x:.3g}"
+
+
 def _fmt(x, spec: str) -> str:
     return "-" if x is None else format(x, spec)
 
 
 def summary_rows(rows_by_config: dict) -> list[list]:
-    body = [[label, "-", f"{v:.2f}", f"{e:.3f}", f"{w:.0f}", "-", "-", "-", "-", "-", "-", "-"]
+    body = [[label, "-", f"{v:.2f}", f"{e:.3f}", f"{w:.0f}", "-", "-", "-", "-", "-", "-", "-", "-"]
             for label, v, e, w in PUBLISHED]
     for config, rows in rows_by_config.items():
         n = len(rows)
         body.append([CONFIGS[config][0] if config in CONFIGS else config, n,
                      f"{_mean(rows, 'vrmse'):.2f}", f"{_mean(rows, 'e_dot'):.3f}",
-                     f"{_mean(rows, 'dtwd'):.0f}",
-                     f"{statistics.median(r['dtwd'] for r in rows):.0f}",
+                     _big(_mean(rows, 'dtwd')), _big(statistics.median(r['dtwd'] for r in rows)),
                      " / ".join(_worst(rows, k) for k in ("vrmse", "e_dot", "dtwd")),
                      f"{sum(r['reached'] == r['n_test'] for r in rows)}/{n}",
                      f"{sum(r['certified'] for r in rows)}/{n}",
                      _fmt(_mean(rows, "p1_eq23"), ".3f"),
                      f"{_mean(rows, 'fit_s'):.1f} / {max(r['fit_s'] for r in rows):.1f}",
-                     _repro_cell(rows)])
+                     _repro_cell(rows), _stiff_cell(rows)])
     return body
+
+
+def _stiff_cell(rows) -> str:
+    known = [r for r in rows if r.get("peak_speed_ratio") is not None]
+    if not known:
+        return "-"
+    return (f"{max(r['peak_speed_ratio'] for r in known):.3g} / "
+            f"{max(r['spectral_radius'] for r in known):.3g}")
 
 
 def _repro_cell(rows) -> str:
@@ -167,7 +184,7 @@ def per_shape(rows_by_config: dict) -> str:
     for config, rows in rows_by_config.items():
         for r in rows:
             body.append([config, r["name"], r["K"], f"{r['vrmse']:.2f}", f"{r['e_dot']:.3f}",
-                         f"{r['dtwd']:.0f}", f"{r['reached']}/{r['n_test']}",
+                         _big(r["dtwd"]), f"{r['reached']}/{r['n_test']}",
                          "yes" if r["certified"] else "no",
                          {None: "-", True: "good", False: "poor"}[r.get("reproduction_ok")],
                          _fmt(r.get("peak_speed_ratio"), ".3g"), _fmt(r.get("spectral_radius"), ".3g"),
@@ -197,12 +214,17 @@ def render(stored, tag: str = "") -> str:
            "test rollouts all end within 1% of the data extent of the target. Certified: the "
            "verification module on the training demos. P1 eq. 23: the same configuration fitted on "
            "all 7 demos, every 10th sample (the paper's protocol). Fit: mean / largest wall time "
-           "of one fit on the 4 training demos, one process, one thread. The published rows are "
+           "of one fit on the 4 training demos, one process, one thread. Reproduction good: shapes "
+           "whose model the verification finds reproduces all 4 training demos. Peak speed ratio: "
+           "the largest speed over the data box against the demos' peak; spectral radius: the "
+           "largest of the Jacobian over the data box (explicit Euler is stable up to 2 / rho). "
+           "The published rows are "
            "the LPV-DS paper's means (10 repetitions of its code); targets of this project: Vrmse "
            f"<= {TARGETS[0]}, e_dot <= {TARGETS[1]}, DTWD <= {TARGETS[2]}.", "",
            table(["configuration", "shapes", "Vrmse", "e_dot", "DTWD", "DTWD median",
                   "worst Vrmse / e_dot / DTWD", "reach", "certified", "P1 eq. 23", "fit [s] mean / max",
-                  "reproduction good (train)"], summary_rows(by_config)), "",
+                  "reproduction good (train)", "largest peak speed ratio / spectral radius [1/s]"],
+                 summary_rows(by_config)), "",
            "<details><summary>Per shape</summary>", "", per_shape(by_config), "", "</details>"]
     notes = run_notes(stored.runs_of())
     return "\n".join(out + ([""] + notes if notes else []))

@@ -33,7 +33,8 @@ def measure(shapes) -> list[dict]:
             demos = base.rescaled(length, time)
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
-                est = SEDS(n_components="bic", k_range=K_RANGE, require_certified=False).fit(demos)
+                est = SEDS(n_components="bic", k_range=K_RANGE, lyapunov="identity",
+                           require_certified=False).fit(demos)
             rows.append({"name": name, "unit": unit, "K": int(est.n_components_),
                          "eq23": eq23(demos.Xd, est.predict(demos.X)),
                          "margin": float(est.solve_result_.margin),
@@ -52,7 +53,8 @@ def render(stored) -> str:
     worst = max(float(b[4]) for b in body) if body else float("nan")
     return "\n".join([
         "## Unit invariance (`benchmarks/bench_units.py`)", "", header(stored.runs_of()), "",
-        f"LASA, protocol P1, `SEDS(n_components=\"bic\", k_range={K_RANGE})` with the default "
+        f"LASA, protocol P1, `SEDS(n_components=\"bic\", k_range={K_RANGE}, lyapunov=\"identity\")` "
+        "with the default "
         "(relative) margin; the demos rescaled into each unit system. Largest |eq. 23 - eq. 23 "
         f"in mm/s|: {worst:.1e}.", "",
         table(["shape", "units", "K (BIC)", "eq. 23", "|diff| to mm/s", "margin (1/time)",

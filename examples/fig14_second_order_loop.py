@@ -36,7 +36,7 @@ def fit_both(raw):
     """The first-order and the second-order estimator, fitted on the loop demos."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", SolverWarning)  # the iteration limit; reported below
-        first = SEDS(n_components=7).fit(preprocess(raw, subsample=SUBSAMPLE))
+        first = SEDS(n_components=7, lyapunov="identity").fit(preprocess(raw, subsample=SUBSAMPLE))
         states = preprocess(raw, subsample=SUBSAMPLE, motion_order=2)
         second = SEDS(order=2, n_components=7, lyapunov="learned",
                       solver_options={"max_iter": MAX_ITER}).fit(states)

@@ -46,7 +46,7 @@ def main(shapes: list[str], k: int, out_dir: Path) -> int:
     for col, shape in enumerate(shapes):
         demos = protocol_p1(load_lasa(shape))
         for row, (objective, label) in enumerate(OBJECTIVES):
-            est = SEDS(n_components=k, objective=objective).fit(demos)
+            est = SEDS(n_components=k, objective=objective, lyapunov="identity").fit(demos)
             e = panel(axes[row, col], shape, label, est, demos)
             r = est.verification_.rollouts
             print(f"{shape} {label}: {est.verification_.statement}; eq. 23 = {e:.3f}; demo starts "

@@ -38,6 +38,12 @@ LYAPUNOV_CHOICES = ("identity", "learned", "auto")
 """The metric ``P`` of ``V``: the paper's ``I``, learned from the data with the model, or
 ``"auto"``: chosen between the two by validation (the identity when ``select = "bic"``); or a
 given matrix."""
+ROLLOUT = "rollout"
+"""The objective that refines a fit by its rollouts (:mod:`seds_casadi.fit.rollout_fit`),
+from the optimum of :data:`ROLLOUT_START` with the same ``K`` and metric."""
+ROLLOUT_START = "likelihood"
+FIT_OBJECTIVES = (*OBJECTIVES, ROLLOUT)
+"""What ``objective`` accepts: the NLP objectives and the rollout refinement."""
 SELECTIONS = ("bic", "validation")
 """How ``K`` (and with ``lyapunov = "auto"`` the metric) is chosen over ``k_range``: BIC
 (eq. 22), or rollouts on demos left out of the fit (:mod:`seds_casadi.fit.validation`)."""
@@ -45,10 +51,16 @@ LYAPUNOV_SOLVES = ("joint", "two-stage")
 """How a learned ``P`` is solved for: jointly with the model (bilinear minors, degree ``2j``),
 or fixed at its start, which makes condition (b) linear in ``A_k`` (as LPV-DS does)."""
 
+RECOMMENDED = {"n_components": 6, "objective": "likelihood", "lyapunov": "learned"}
+"""What ``SEDS()`` with no arguments and a problem file that names only its data get: the
+configuration whose held-out rollouts were best on LASA (docs/benchmarks.md, the held-out
+table: SEDS-Likelihood, K = 6, learned P against the paper's P = I, SEDS-MSE and selection
+by validation). :class:`FitConfig`'s own defaults are the paper's (``P = I``)."""
+
 CONSTRAINTS = {
     "n_components": (Integer(1), Nothing()),
     "k_range": (IntegerRange(1), Nothing()),
-    "objective": Options(OBJECTIVES),
+    "objective": Options(FIT_OBJECTIVES),
     "n_starts": Integer(1),
     "seed": Integer(0, SEED_MAX),
     "margin": (Real(0), Nothing()),
@@ -90,7 +102,9 @@ class FitConfig:
         (the initial model's ``K``).
     k_range : tuple (k_min, k_max), optional
         Inclusive range of ``K`` for the choice.
-    objective : {"likelihood", "mse", "direction"}
+    objective : {"likelihood", "mse", "direction", "rollout"}
+        ``"rollout"``: the likelihood fit, then refined by its rollouts on the demos
+        (first order; needs demos).
     n_starts : int
         EM seeds ``seed, seed + 1, ...``; the best certified solve is kept.
     seed : int

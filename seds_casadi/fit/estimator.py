@@ -19,7 +19,7 @@ from ..data.demos import Demos, check_samples, origin_attractor
 from ..data.states import state_inputs
 from ..nlp.settings import RATE_BOUND
 from ..verification.verify import verify
-from .config import CONSTRAINTS, SEED_MAX, FitConfig, seeds_in_range
+from .config import CONSTRAINTS, RECOMMENDED, SEED_MAX, FitConfig, seeds_in_range
 from .initial import DEFAULT_REG_COVAR
 from .learn import learn
 
@@ -45,9 +45,11 @@ class SEDS:
     encoding : {"auto", "minors", "cholesky"}
         Stability constraint encoding (docs/theory.md); ``"auto"``: Cholesky
         (:func:`~seds_casadi.model.encodings.resolve_encoding`); ``"minors"`` is the paper's.
-    lyapunov : {"identity", "learned"} or array_like, shape (n_dims, n_dims)
+    lyapunov : {"identity", "learned", "auto"} or array_like, shape (n_dims, n_dims)
         The metric ``P`` of ``V = (xi - xi*)^T P (xi - xi*)``: the paper's identity, learned
-        from the data with the model, or a given symmetric positive definite matrix.
+        from the data with the model (the default: its held-out rollouts were the best on LASA,
+        :data:`~seds_casadi.fit.config.RECOMMENDED`), chosen by validation, or a given
+        symmetric positive definite matrix.
     lyapunov_solve : {"joint", "two-stage"}
         For ``"learned"``: ``P`` learned jointly with the model, or fixed from the data first.
     solver : {"ipopt", "ipopt-lbfgs", "sqp"}
@@ -103,9 +105,10 @@ class SEDS:
     n_components_ : int
     """
 
-    def __init__(self, n_components=6, objective: str = "likelihood", *, k_range=(1, 10),
+    def __init__(self, n_components=RECOMMENDED["n_components"],
+                 objective: str = RECOMMENDED["objective"], *, k_range=(1, 10),
                  n_starts: int = 1, margin: float | None = None, encoding: str = "auto",
-                 lyapunov="identity", lyapunov_solve: str = "joint",
+                 lyapunov=RECOMMENDED["lyapunov"], lyapunov_solve: str = "joint",
                  solver: str = "ipopt", solver_options: dict | None = None, random_state: int = 0,
                  reg_covar: float = DEFAULT_REG_COVAR, require_certified: bool = True,
                  verbose: bool = False, n_jobs: int = 1, warm_start: bool = False,

@@ -9,8 +9,10 @@ from ..core.exceptions import InputError
 from ..core.log import quiet
 from ..data.demos import Demos
 from ..model.gmm import GMM
-from .config import FitConfig
+from ..verification.certificate import is_certified
+from .config import ROLLOUT, ROLLOUT_START, FitConfig
 from .multistart import FitOutcome
+from .rollout_fit import fit_rollout
 from .second_order import fit_states
 from .selection import fit_seds
 from .validation import select_by_validation
@@ -45,6 +47,8 @@ def learn(X, Xd, attractor, config: FitConfig, *, log=quiet, log_dir: Path | Non
     InputError
         ``select = "validation"`` without demos, with a warm start, or with fewer than 2 demos.
     """
+    if config.objective == ROLLOUT:
+        return _fit_rollout(X, Xd, attractor, config, log, log_dir, init_model, demos)
     if config.select == "validation" and init_model is None:
         if demos is None:
             raise InputError("Expected demos (not pooled arrays) for select = 'validation': "
@@ -54,6 +58,28 @@ def learn(X, Xd, attractor, config: FitConfig, *, log=quiet, log_dir: Path | Non
         outcome.validation = curve
         return outcome
     return _fit_one(X, Xd, attractor, config, log=log, log_dir=log_dir, init_model=init_model)
+
+
+def _fit_rollout(X, Xd, attractor, config, log, log_dir, init_model, demos) -> FitOutcome:
+    """The start's fit (:data:`~seds_casadi.fit.config.ROLLOUT_START`), then its refinement by
+    rollouts (:func:`~seds_casadi.fit.rollout_fit.fit_rollout`); the outcome keeps the start's
+    selection record and the start's result in ``info["rollout_start"]``."""
+    if demos is None or config.order == 2:
+        raise InputError("Expected first-order demos (not pooled arrays) for objective "
+                         "'rollout': it rolls the model out from each demo's start, at its times")
+    start_config = config.replace(objective=ROLLOUT_START)
+    outcome = learn(X, Xd, attractor, start_config, log=log, log_dir=log_dir,
+                    init_model=init_model, demos=demos)
+    start = outcome.result
+    log(f"rollout refinement from the {ROLLOUT_START} optimum (K={start.model.n_components})")
+    refined = fit_rollout(demos, start.model, margin=start.margin,
+                          log=None if log is quiet else log)
+    refined.info["rollout_start"] = {"objective": ROLLOUT_START, "status": start.status,
+                                     "objective_value": start.objective_value,
+                                     "iterations": start.iterations}
+    outcome.result = refined
+    outcome.certified = is_certified(refined.model, refined.margin)
+    return outcome
 
 
 def _fit_one(X, Xd, attractor, config: FitConfig, *, log=quiet, log_dir=None,

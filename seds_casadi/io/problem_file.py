@@ -33,11 +33,10 @@ from ..data.demos import Demos
 from ..data.files import load_csv, load_npz
 from ..data.lasa import load_lasa
 from ..data.preprocess import VELOCITY_METHODS, preprocess
-from ..fit.config import CONSTRAINTS, SEED_MAX, FitConfig, seeds_in_range
+from ..fit.config import CONSTRAINTS, FIT_OBJECTIVES, RECOMMENDED, SEED_MAX, FitConfig, seeds_in_range
 from ..model.gmm import GMM
-from ..nlp.layout import OBJECTIVES
 
-OBJECTIVE_KINDS = ("em", *OBJECTIVES)
+OBJECTIVE_KINDS = ("em", *FIT_OBJECTIVES)
 DATA_SOURCES = ("lasa", "npz", "csv")
 
 
@@ -86,7 +85,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "select": Key(CONSTRAINTS["select"], FitConfig.select),
     },
     "objective": {
-        "kind": Key(Options(OBJECTIVE_KINDS), "em"),
+        "kind": Key(Options(OBJECTIVE_KINDS), RECOMMENDED["objective"]),
         "density_weight": Key(CONSTRAINTS["density_weight"][0]),
     },
     "constraints": {
@@ -94,7 +93,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "control_period": Key(CONSTRAINTS["control_period"][0]),
         "rate_bound": Key(CONSTRAINTS["rate_bound"], FitConfig.rate_bound),
         "encoding": Key(CONSTRAINTS["encoding"], FitConfig.encoding),
-        "lyapunov": Key(CONSTRAINTS["lyapunov"], FitConfig.lyapunov),
+        "lyapunov": Key(CONSTRAINTS["lyapunov"], RECOMMENDED["lyapunov"]),
         "lyapunov_solve": Key(CONSTRAINTS["lyapunov_solve"], FitConfig.lyapunov_solve),
     },
     "solver": {
@@ -311,11 +310,10 @@ def _check_components(spec: ProblemSpec) -> None:
     k_range."""
     path, model = spec.path, spec["model"]
     if model["init"] is None:
-        if (model["n_components"] is None) == (model["k_range"] is None):
-            raise ProblemFileError(
-                f"{path}: [model]: expected exactly one of n_components or k_range, got "
-                f"{'both' if model['n_components'] is not None else 'neither'}"
-            )
+        if model["n_components"] is not None and model["k_range"] is not None:
+            raise ProblemFileError(f"{path}: [model]: expected one of n_components or k_range, got both")
+        if model["n_components"] is None and model["k_range"] is None:
+            model["n_components"] = RECOMMENDED["n_components"]
         return
     if spec["objective"]["kind"] == "em":
         raise ProblemFileError(f"{path}: [model] init: expected a SEDS kind (likelihood, mse, "

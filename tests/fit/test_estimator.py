@@ -160,7 +160,7 @@ def test_learned_metric_on_lasa_is_certified_and_more_accurate_than_identity():
     # the published comparison's setup (bench_lyapunov.py): the paper's Algorithm 1 start and
     # minors encoding
     paper = {"initial_guess": "algorithm1", "encoding": "minors"}
-    plain = SEDS(n_components=6, **paper).fit(demos)
+    plain = SEDS(n_components=6, lyapunov="identity", **paper).fit(demos)
     learned = SEDS(n_components=6, lyapunov="learned", **paper).fit(demos)
     assert learned.verification_.certified and not learned.model_.metric_is_identity
     assert "learned Lyapunov metric" in learned.verification_.statement

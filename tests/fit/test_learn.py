@@ -11,3 +11,20 @@ def test_the_order_chooses_the_learner(monkeypatch):
     assert learn.learn(None, None, None, FitConfig(n_components=1)) == "1"
     assert learn.learn(None, None, None, FitConfig(n_components=1, order=2), init_model="m") == "2"
     assert [c[0] for c in calls] == ["first", "second"] and calls[1][1]["init_model"] == "m"
+
+
+def test_rollout_objective_refines_the_likelihood_fit_and_needs_demos():
+    import numpy as np
+    import pytest
+
+    from seds_casadi import SEDS
+    from seds_casadi.core.exceptions import InputError
+    from seds_casadi.data.synthetic import synthetic_nonlinear
+
+    demos = synthetic_nonlinear([[2.0, 1.0], [-1.5, 1.5], [1.0, -2.0]], n_steps=120)
+    est = SEDS(n_components=2, objective="rollout", lyapunov="identity").fit(demos)
+    assert est.verification_.certified
+    assert est.solve_result_.info["rollout_start"]["objective"] == "likelihood"
+    assert est.n_components_ == 2
+    with pytest.raises(InputError, match="objective 'rollout'"):
+        SEDS(n_components=2, objective="rollout").fit(demos.X, demos.Xd, np.zeros(2))
