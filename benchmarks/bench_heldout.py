@@ -41,7 +41,7 @@ REACH_FRACTION = 0.01
 CONFIGS = {
     "likelihood-k6-identity": ("SEDS-Likelihood, K = 6, P = I",
                                dict(n_components=6, objective="likelihood", lyapunov="identity")),
-    "likelihood-k6-learned": ("SEDS-Likelihood, K = 6, learned P (the default: SEDS())",
+    "likelihood-k6-learned": ("SEDS-Likelihood, K = 6, learned P",
                               dict(n_components=6, objective="likelihood", lyapunov="learned")),
     "likelihood-bic-learned": ("SEDS-Likelihood, K by BIC over 1..10, learned P",
                                dict(n_components="bic", objective="likelihood", lyapunov="learned")),
@@ -218,7 +218,8 @@ def render(stored, tag: str = "") -> str:
            "whose model the verification finds reproduces all 4 training demos. Peak speed ratio: "
            "the largest speed over the data box against the demos' peak; spectral radius: the "
            "largest of the Jacobian over the data box (explicit Euler is stable up to 2 / rho). "
-           "The published rows are "
+           "Today `SEDS()` and a problem file that names only its data fit the learned-P "
+           "row's configuration. The published rows are "
            "the LPV-DS paper's means (10 repetitions of its code); targets of this project: Vrmse "
            f"<= {TARGETS[0]}, e_dot <= {TARGETS[1]}, DTWD <= {TARGETS[2]}.", "",
            table(["configuration", "shapes", "Vrmse", "e_dot", "DTWD", "DTWD median",
