@@ -16,7 +16,7 @@ def test_defaults_are_valid_and_every_field_is_declared():
 
 
 @pytest.mark.parametrize("options, match", [
-    ({"objective": "em"}, "objective as one of 'likelihood', 'mse', 'direction', got 'em'"),
+    ({"objective": "em"}, "objective as one of 'likelihood', 'mse', 'direction', 'rollout', got 'em'"),
     ({"n_components": 0}, "n_components as an integer >= 1 or None, got 0"),
     ({"k_range": (3, 1)}, r"k_range as \[k_min, k_max\]"),
     ({"margin": -1}, "margin as a finite number >= 0"),
