@@ -67,7 +67,8 @@ def test_unknown_keyword_arguments_are_rejected():
 
 
 @pytest.mark.parametrize("kwargs, args, match", [
-    ({"objective": "em"}, (DEMOS,), "objective as one of 'likelihood', 'mse', 'direction', 'rollout', got 'em'"),
+    ({"objective": "em"}, (DEMOS,),
+     "objective as one of 'likelihood', 'mse', 'direction', 'rollout', got 'em'"),
     ({"n_components": 0}, (DEMOS,), "n_components as an integer >= 1 or one of 'auto', 'bic'"),
     ({}, (DEMOS.X,), "Expected Xd"),
     ({}, (DEMOS.X, DEMOS.Xd[:-1]), "Xd with shape"),
