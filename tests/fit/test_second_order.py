@@ -116,7 +116,7 @@ def _damped_oscillator_demos():
 @pytest.mark.slow
 def test_second_order_fit_is_verified_as_the_2d_field_in_user_units(tmp_path):
     demos = _damped_oscillator_demos()
-    est = SEDS(order=2, n_components=1, solver_options={"max_iter": 100}).fit(demos)
+    est = SEDS(order=2, n_components=1, lyapunov="identity", solver_options={"max_iter": 100}).fit(demos)
     model, report = est.model_, est.verification_
     assert model.order == 2 and model.n_dims == 4 and model.position_dims == 2
     assert report.certified and report.attractor.shape == (4,)
