@@ -104,8 +104,9 @@ def run_trial(name: str) -> dict:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", SolverWarning)
         if order == 2:
-            config = FitConfig(solver_options=solver_options, initial_guess="algorithm1",  # as published
-                               **options)
+            # as published: s_v the RMS speed (velocity scale 1), the scaling of this section
+            config = FitConfig(solver_options=solver_options, initial_guess="algorithm1",
+                               velocity_scales=(1.0,), **options)
             outcome = fit_states(state_demos.X, state_demos.Xd, state_demos.target, config,
                                  scaling=scaling)
             model = outcome.result.model

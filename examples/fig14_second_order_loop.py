@@ -38,8 +38,9 @@ def fit_both(raw):
         warnings.simplefilter("ignore", SolverWarning)  # the iteration limit; reported below
         first = SEDS(n_components=7, lyapunov="identity").fit(preprocess(raw, subsample=SUBSAMPLE))
         states = preprocess(raw, subsample=SUBSAMPLE, motion_order=2)
-        second = SEDS(order=2, n_components=7, lyapunov="learned",
-                      solver_options={"max_iter": MAX_ITER}).fit(states)
+        # the setup docs/theory.md section 8 describes: the likelihood, learned P, s_v the RMS speed
+        second = SEDS(order=2, n_components=7, objective="likelihood", lyapunov="learned",
+                      velocity_scales=(1.0,), solver_options={"max_iter": MAX_ITER}).fit(states)
     return first, second
 
 

@@ -119,12 +119,42 @@ def _training_tables(training: dict | None) -> tuple[list, list]:
     return rows, bic_rows
 
 
+VALIDATION_HEAD = ["K", "P", "score", "per fold"]
+CANDIDATE_HEAD = ["EM seed", "velocity scale", "rollout score", "status", "kept"]
+
+
+def selection_tables(training: dict | None) -> list[tuple[str, list, list]]:
+    """``(caption, head, rows)`` of the choices the fit made by rollouts: the validation curve
+    (``K`` and ``P`` by left-out demos) and the order-2 candidates (by the demos' rollouts)."""
+    if not training:
+        return []
+    tables = []
+    curve = (training.get("selection") or {}).get("validation")
+    if curve:
+        rows = [[_fmt(r["K"]), _fmt(r["lyapunov"]), _fmt(r["score"]),
+                 ", ".join("failed" if f is None else _fmt(f) for f in r["fold_scores"])]
+                + (["yes"] if i == curve["chosen"] else [""])
+                for i, r in enumerate(curve["candidates"])]
+        tables.append((f"Selection by validation ({curve['score']}; {len(curve['folds'])} folds):",
+                       [*VALIDATION_HEAD, "kept"], rows))
+    chosen = ((training.get("info") or {}).get("start_selection") or {})
+    if chosen.get("candidates"):
+        rows = [[_fmt(c["seed"]), _fmt(c["velocity_scale"]), _fmt(c["score"]), c["status"],
+                 "yes" if c == chosen["chosen"] else ""] for c in chosen["candidates"]]
+        tables.append(("Order-2 candidates, kept by their rollouts from the demos' starts (DTW "
+                       "and farthest miss per extent, + the share that does not reach):",
+                       CANDIDATE_HEAD, rows))
+    return tables
+
+
 def _training_markdown(training: dict | None) -> list:
     rows, bic_rows = _training_tables(training)
     parts = ["## Training", "", _md_table(TRAIN_HEAD, rows), ""] if rows else []
     if bic_rows:
         source = (training.get("selection") or {}).get("bic_source") or "em"
         parts += [f"BIC (eq. 22) over K ({source}):", "", _md_table(["K", "BIC"], bic_rows), ""]
+    for caption, head, table_rows in selection_tables(training):
+        parts += [caption, "", _md_table(head, table_rows), ""]
     return parts
 
 
@@ -266,6 +296,8 @@ def render_html(v: VerificationReport, title: str, figures: dict,
         parts += ["<h2>Training</h2>", _html_table(TRAIN_HEAD, rows)]
     if bic_rows:
         parts += ["<p>BIC (eq. 22) over K:</p>", _html_table(["K", "BIC"], bic_rows)]
+    for caption, head, table_rows in selection_tables(training):
+        parts += [f"<p>{html.escape(caption)}</p>", _html_table(head, table_rows)]
     for caption, data in figures.items():
         parts.append(f"<figure><img alt='{html.escape(caption)}' src='data:image/png;base64,{data}'>"
                      f"<figcaption>{html.escape(caption)}</figcaption></figure>")

@@ -218,6 +218,16 @@ class Vector(Constraint):
 
 
 @dataclass(frozen=True)
+class PositiveVector(Vector):
+    """A non-empty list of finite numbers > 0."""
+
+    expected = "a list of finite numbers > 0"
+
+    def accepts(self, value) -> bool:
+        return super().accepts(value) and all(x > 0 for x in value)
+
+
+@dataclass(frozen=True)
 class SquareMatrix(Constraint):
     """A non-empty square matrix of finite numbers (nested lists or an array)."""
 

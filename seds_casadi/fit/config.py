@@ -20,6 +20,7 @@ from ..core.params import (
     IntegerRange,
     Nothing,
     Options,
+    PositiveVector,
     Real,
     SquareMatrix,
     Table,
@@ -52,10 +53,26 @@ LYAPUNOV_SOLVES = ("joint", "two-stage")
 or fixed at its start, which makes condition (b) linear in ``A_k`` (as LPV-DS does)."""
 
 RECOMMENDED = {"n_components": 6, "objective": "likelihood", "lyapunov": "learned"}
-"""What ``SEDS()`` with no arguments and a problem file that names only its data get: the
-configuration whose held-out rollouts were best on LASA (docs/benchmarks.md, the held-out
-table: SEDS-Likelihood, K = 6, learned P against the paper's P = I, SEDS-MSE and selection
-by validation). :class:`FitConfig`'s own defaults are the paper's (``P = I``)."""
+"""What ``SEDS()`` with no arguments and a problem file that names only its data get at order
+1: the configuration whose held-out rollouts were best on LASA (docs/benchmarks.md, the
+held-out table: SEDS-Likelihood, K = 6, learned P against the paper's P = I, SEDS-MSE and
+selection by validation). :class:`FitConfig`'s own defaults are the paper's (``P = I``)."""
+RECOMMENDED_ORDER_2 = {"n_components": 6, "objective": "mse", "lyapunov": "identity"}
+"""The same at order 2, from the random loop tasks (docs/benchmarks.md, the loop table):
+SEDS-Likelihood keeps ``xdot = v`` exact and crawls to the target; SEDS-MSE with P = I in the
+per-block scaled state, over :data:`VELOCITY_SCALES`, makes the loops."""
+VELOCITY_SCALES = (8.0, 4.0, 16.0, 2.0, 1.0)
+"""Order 2: the velocity block's scalar over the RMS speed, one candidate fit each, the one
+whose rollouts reproduce the demos best kept (:func:`~seds_casadi.fit.second_order.fit_state_demos`;
+the ratio sets the stiffness condition (b) leaves, :class:`~seds_casadi.fit.second_order.BlockScaling`).
+The first is the one used where a single fit is made (a warm start, the validation folds).
+Loops need a stiff scaling (4-16); a plain spring-like approach needs about 1 (a damped
+oscillator: DTW per point 0.075 with 4-16 against 0.012 with 1), hence both."""
+
+
+def recommended(order: int) -> dict:
+    """The recommended ``n_components``, ``objective`` and ``lyapunov`` at motion ``order``."""
+    return dict(RECOMMENDED_ORDER_2 if order == 2 else RECOMMENDED)
 
 CONSTRAINTS = {
     "n_components": (Integer(1), Nothing()),
@@ -77,6 +94,7 @@ CONSTRAINTS = {
     "control_period": (Real(0, strict=True), Nothing()),
     "select": Options(SELECTIONS),
     "rate_bound": Real(0, strict=True),
+    "velocity_scales": PositiveVector(),
 }
 """Each option of :class:`FitConfig` and what it accepts."""
 
@@ -138,6 +156,9 @@ class FitConfig:
         (:data:`~seds_casadi.nlp.settings.RATE_BOUND`).
     select : {"bic", "validation"}
         How ``K`` is chosen over ``k_range`` (:data:`SELECTIONS`); validation needs demos.
+    velocity_scales : tuple of float
+        Order 2 only: one candidate fit per scale of the velocity block (over the RMS speed),
+        the one whose rollouts reproduce the demos best kept (:data:`VELOCITY_SCALES`).
     control_period : float, optional
         The step (time units of the data) a controller integrates the model with: the
         components' rates are kept within what explicit Euler at that step allows
@@ -168,6 +189,7 @@ class FitConfig:
     control_period: float | None = None
     select: str = "bic"
     rate_bound: float = RATE_BOUND
+    velocity_scales: tuple = VELOCITY_SCALES
 
     def __post_init__(self):
         for name, rule in CONSTRAINTS.items():
@@ -182,6 +204,7 @@ class FitConfig:
         for name in ("margin", "reg_covar"):
             if getattr(self, name) is not None:
                 object.__setattr__(self, name, float(getattr(self, name)))
+        object.__setattr__(self, "velocity_scales", tuple(float(c) for c in self.velocity_scales))
 
     def with_margin_for(self, X, Xd, attractor) -> FitConfig:
         """This config with a margin in user units: the given one, or ``DEFAULT_MARGIN`` times

@@ -1,8 +1,10 @@
 """``SEDS``: a scikit-learn style estimator of globally stable dynamical systems.
 
 >>> from seds_casadi.fit.estimator import SEDS
->>> SEDS(n_components=3).get_params()["objective"]
+>>> SEDS(n_components=3)._check_params().objective  # None: the recommended for the order
 'likelihood'
+>>> SEDS(order=2)._check_params().objective
+'mse'
 """
 
 from __future__ import annotations
@@ -19,7 +21,15 @@ from ..data.demos import Demos, check_samples, origin_attractor
 from ..data.states import state_inputs
 from ..nlp.settings import RATE_BOUND
 from ..verification.verify import verify
-from .config import CONSTRAINTS, RECOMMENDED, SEED_MAX, FitConfig, seeds_in_range
+from .config import (
+    CONSTRAINTS,
+    RECOMMENDED,
+    SEED_MAX,
+    VELOCITY_SCALES,
+    FitConfig,
+    recommended,
+    seeds_in_range,
+)
 from .initial import DEFAULT_REG_COVAR
 from .learn import learn
 
@@ -32,7 +42,10 @@ class SEDS:
     n_components : int, "auto" or "bic"
         ``K``; ``"auto"`` chooses it over ``k_range`` as ``select`` says; ``"bic"`` by BIC
         (eq. 22) whatever ``select`` is.
-    objective : {"likelihood", "mse", "direction"}
+    objective : {"likelihood", "mse", "direction", "rollout"}, optional
+        None: the recommended for the motion order
+        (:func:`~seds_casadi.fit.config.recommended`: SEDS-Likelihood at order 1, SEDS-MSE
+        at order 2).
     k_range : tuple of int
         Inclusive ``(k_min, k_max)`` for ``n_components="bic"``.
     n_starts : int
@@ -45,11 +58,12 @@ class SEDS:
     encoding : {"auto", "minors", "cholesky"}
         Stability constraint encoding (docs/theory.md); ``"auto"``: Cholesky
         (:func:`~seds_casadi.model.encodings.resolve_encoding`); ``"minors"`` is the paper's.
-    lyapunov : {"identity", "learned", "auto"} or array_like, shape (n_dims, n_dims)
+    lyapunov : {"identity", "learned", "auto"} or array_like, shape (n_dims, n_dims), optional
         The metric ``P`` of ``V = (xi - xi*)^T P (xi - xi*)``: the paper's identity, learned
-        from the data with the model (the default: its held-out rollouts were the best on LASA,
-        :data:`~seds_casadi.fit.config.RECOMMENDED`), chosen by validation, or a given
-        symmetric positive definite matrix.
+        from the data with the model, chosen by validation, or a given symmetric positive
+        definite matrix.  None: the recommended for the motion order (learned at order 1, its
+        held-out rollouts were the best on LASA; the identity in the scaled state at order 2,
+        :func:`~seds_casadi.fit.config.recommended`).
     lyapunov_solve : {"joint", "two-stage"}
         For ``"learned"``: ``P`` learned jointly with the model, or fixed from the data first.
     solver : {"ipopt", "ipopt-lbfgs", "sqp"}
@@ -94,6 +108,10 @@ class SEDS:
         The step (time units of the data) the controller integrates the model with: rates are
         bounded so that explicit Euler at that step stays stable, and the verification checks
         it (default: the demos' median sample interval is checked, and not enforced).
+    velocity_scales : tuple of float
+        Order 2: the velocity block's scalars (over the RMS speed), one candidate fit each,
+        the one whose rollouts reproduce the demos best kept
+        (:data:`~seds_casadi.fit.config.VELOCITY_SCALES`).
 
     Attributes
     ----------
@@ -106,15 +124,16 @@ class SEDS:
     """
 
     def __init__(self, n_components=RECOMMENDED["n_components"],
-                 objective: str = RECOMMENDED["objective"], *, k_range=(1, 10),
+                 objective: str | None = None, *, k_range=(1, 10),
                  n_starts: int = 1, margin: float | None = None, encoding: str = "auto",
-                 lyapunov=RECOMMENDED["lyapunov"], lyapunov_solve: str = "joint",
+                 lyapunov=None, lyapunov_solve: str = "joint",
                  solver: str = "ipopt", solver_options: dict | None = None, random_state: int = 0,
                  reg_covar: float = DEFAULT_REG_COVAR, require_certified: bool = True,
                  verbose: bool = False, n_jobs: int = 1, warm_start: bool = False,
                  initial_guess: str = "regression", order: int = 1,
                  density_weight: float | None = None, control_period: float | None = None,
-                 select: str = "bic", rate_bound: float = RATE_BOUND):
+                 select: str = "bic", rate_bound: float = RATE_BOUND,
+                 velocity_scales=VELOCITY_SCALES):
         self.n_components = n_components
         self.objective = objective
         self.k_range = k_range
@@ -137,6 +156,7 @@ class SEDS:
         self.control_period = control_period
         self.select = select
         self.rate_bound = rate_bound
+        self.velocity_scales = velocity_scales
 
     # scikit-learn's parameter protocol, without depending on BaseEstimator
     @classmethod
@@ -178,15 +198,19 @@ class SEDS:
             raise InputError("Expected warm_start=False with order=2: a warm start from a "
                              "second-order model is not supported")
         bic = self.n_components in ("bic", "auto")
+        rec = recommended(self.order)
         return FitConfig(
             n_components=None if bic else int(self.n_components),
-            k_range=tuple(self.k_range) if bic else None, objective=self.objective,
+            k_range=tuple(self.k_range) if bic else None,
+            objective=rec["objective"] if self.objective is None else self.objective,
             n_starts=self.n_starts, seed=self.random_state, margin=self.margin,
-            encoding=self.encoding, lyapunov=self.lyapunov, lyapunov_solve=self.lyapunov_solve,
+            encoding=self.encoding, lyapunov_solve=self.lyapunov_solve,
+            lyapunov=rec["lyapunov"] if self.lyapunov is None else self.lyapunov,
             solver=self.solver, solver_options=self.solver_options, reg_covar=self.reg_covar,
             initial_guess=self.initial_guess, density_weight=self.density_weight,
             n_jobs=self.n_jobs, order=self.order, control_period=self.control_period,
-            select="bic" if self.n_components == "bic" else self.select, rate_bound=self.rate_bound)
+            select="bic" if self.n_components == "bic" else self.select, rate_bound=self.rate_bound,
+            velocity_scales=self.velocity_scales)
 
     def fit(self, X, Xd=None, attractor=None) -> SEDS:
         """Learn the model.

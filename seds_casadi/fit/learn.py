@@ -15,6 +15,7 @@ from .multistart import FitOutcome
 from .rollout_fit import fit_rollout
 from .second_order import fit_states
 from .selection import fit_seds
+from .state_candidates import fit_state_demos
 from .validation import select_by_validation
 
 
@@ -35,7 +36,8 @@ def learn(X, Xd, attractor, config: FitConfig, *, log=quiet, log_dir: Path | Non
         A warm start (:func:`~seds_casadi.fit.warm_start.warm_start_fit`).
     demos : Demos, optional
         The demos ``X`` and ``Xd`` pool (states at order 2): ``select = "validation"`` needs
-        them, to leave some out.
+        them, to leave some out; at order 2 they score the candidate fits by their rollouts
+        (:func:`~seds_casadi.fit.state_candidates.fit_state_demos`).
 
     Returns
     -------
@@ -57,6 +59,8 @@ def learn(X, Xd, attractor, config: FitConfig, *, log=quiet, log_dir: Path | Non
         outcome = _fit_one(X, Xd, attractor, chosen, log=log, log_dir=log_dir)
         outcome.validation = curve
         return outcome
+    if config.order == 2 and init_model is None and demos is not None:
+        return fit_state_demos(demos, config, log=log, log_dir=log_dir)
     return _fit_one(X, Xd, attractor, config, log=log, log_dir=log_dir, init_model=init_model)
 
 

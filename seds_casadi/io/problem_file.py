@@ -33,7 +33,14 @@ from ..data.demos import Demos
 from ..data.files import load_csv, load_npz
 from ..data.lasa import load_lasa
 from ..data.preprocess import VELOCITY_METHODS, preprocess
-from ..fit.config import CONSTRAINTS, FIT_OBJECTIVES, RECOMMENDED, SEED_MAX, FitConfig, seeds_in_range
+from ..fit.config import (
+    CONSTRAINTS,
+    FIT_OBJECTIVES,
+    SEED_MAX,
+    FitConfig,
+    recommended,
+    seeds_in_range,
+)
 from ..model.gmm import GMM
 
 OBJECTIVE_KINDS = ("em", *FIT_OBJECTIVES)
@@ -83,9 +90,10 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "init": Key(Text()),
         "initial_guess": Key(CONSTRAINTS["initial_guess"], FitConfig.initial_guess),
         "select": Key(CONSTRAINTS["select"], FitConfig.select),
+        "velocity_scales": Key(CONSTRAINTS["velocity_scales"], list(FitConfig.velocity_scales)),
     },
     "objective": {
-        "kind": Key(Options(OBJECTIVE_KINDS), RECOMMENDED["objective"]),
+        "kind": Key(Options(OBJECTIVE_KINDS)),
         "density_weight": Key(CONSTRAINTS["density_weight"][0]),
     },
     "constraints": {
@@ -93,7 +101,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "control_period": Key(CONSTRAINTS["control_period"][0]),
         "rate_bound": Key(CONSTRAINTS["rate_bound"], FitConfig.rate_bound),
         "encoding": Key(CONSTRAINTS["encoding"], FitConfig.encoding),
-        "lyapunov": Key(CONSTRAINTS["lyapunov"], RECOMMENDED["lyapunov"]),
+        "lyapunov": Key(CONSTRAINTS["lyapunov"]),
         "lyapunov_solve": Key(CONSTRAINTS["lyapunov_solve"], FitConfig.lyapunov_solve),
     },
     "solver": {
@@ -148,7 +156,7 @@ class ProblemSpec:
                 initial_guess=m["initial_guess"], density_weight=self["objective"]["density_weight"],
                 n_jobs=sv["n_jobs"], order=self["data"]["order"],
                 control_period=c["control_period"], select=m["select"],
-                rate_bound=c["rate_bound"])
+                rate_bound=c["rate_bound"], velocity_scales=m["velocity_scales"])
         except InputError as exc:
             raise ProblemFileError(f"{self.path}: {exc}") from None
 
@@ -313,7 +321,7 @@ def _check_components(spec: ProblemSpec) -> None:
         if model["n_components"] is not None and model["k_range"] is not None:
             raise ProblemFileError(f"{path}: [model]: expected one of n_components or k_range, got both")
         if model["n_components"] is None and model["k_range"] is None:
-            model["n_components"] = RECOMMENDED["n_components"]
+            model["n_components"] = recommended(spec["data"]["order"])["n_components"]
         return
     if spec["objective"]["kind"] == "em":
         raise ProblemFileError(f"{path}: [model] init: expected a SEDS kind (likelihood, mse, "
@@ -324,8 +332,17 @@ def _check_components(spec: ProblemSpec) -> None:
                                f"k_range {model['k_range']} and n_starts {model['n_starts']}")
 
 
-CONSISTENCY_CHECKS = (_check_data_source, _check_solver_sections, _check_objective, _check_seed,
-                      _check_savgol, _check_components)
+def _fill_recommended(spec: ProblemSpec) -> None:
+    """``[objective] kind`` and ``[constraints] lyapunov`` the file leaves out: the recommended
+    for its motion order (:func:`~seds_casadi.fit.config.recommended`)."""
+    rec = recommended(spec["data"]["order"])
+    spec["objective"]["kind"] = spec["objective"]["kind"] or rec["objective"]
+    if spec["constraints"]["lyapunov"] is None:
+        spec["constraints"]["lyapunov"] = rec["lyapunov"]
+
+
+CONSISTENCY_CHECKS = (_fill_recommended, _check_data_source, _check_solver_sections,
+                      _check_objective, _check_seed, _check_savgol, _check_components)
 """The checks across keys, in the order they run after every key was checked alone."""
 
 

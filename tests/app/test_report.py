@@ -63,3 +63,21 @@ def test_report_for_callable_and_4d_model(tmp_path):
 def test_rejects_non_report(tmp_path):
     with pytest.raises(TypeError, match="Expected a VerificationReport, got dict"):
         write_report(tmp_path, counterexample(), {})
+
+
+def test_the_report_shows_the_choices_made_by_rollouts():
+    from seds_casadi.app.report import selection_tables
+
+    assert selection_tables(None) == [] and selection_tables({"selection": {}}) == []
+    curve = {"folds": [{"fit": [0, 1], "left_out": [2]}, {"fit": [1, 2], "left_out": [0]}],
+             "candidates": [{"K": 3, "lyapunov": "identity", "score": 0.2, "fold_scores": [0.1, 0.3]},
+                            {"K": 4, "lyapunov": "learned", "score": None, "fold_scores": [0.1, None]}],
+             "chosen": 0, "score": "DTW per point / L"}
+    candidates = [{"seed": 0, "velocity_scale": 8.0, "score": 0.5, "status": "optimal"},
+                  {"seed": 0, "velocity_scale": 4.0, "score": 0.25, "status": "optimal"}]
+    training = {"selection": {"validation": curve},
+                "info": {"start_selection": {"candidates": candidates, "chosen": candidates[1]}}}
+    (cap_v, _, rows_v), (cap_c, _, rows_c) = selection_tables(training)
+    assert "2 folds" in cap_v and "DTW per point / L" in cap_v
+    assert rows_v == [["3", "identity", "0.2", "0.1, 0.3", "yes"], ["4", "learned", "-", "0.1, failed", ""]]
+    assert "Order-2" in cap_c and [r[-1] for r in rows_c] == ["", "yes"] and rows_c[1][1] == "4"

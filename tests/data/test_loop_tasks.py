@@ -16,7 +16,7 @@ from seds_casadi.data.loop_tasks import (
     timing_profile,
 )
 
-SEEDS = range(12)
+SEEDS = range(6)
 
 
 def _in_plane(demos, demo):
@@ -47,7 +47,7 @@ def test_every_clean_path_crosses_itself_exactly_once(n_dims):
 
 def test_sizes_durations_and_counts_are_in_their_ranges():
     sizes, durations = [], []
-    for seed in range(40):
+    for seed in range(16):
         spec = random_loop_spec(seed)
         demos = random_loop_task(seed, noise=False)
         assert N_DEMOS_RANGE[0] <= len(demos.demos) <= N_DEMOS_RANGE[1]

@@ -11,8 +11,10 @@ from seds_casadi.core.exceptions import InputError, ProblemFileError
 from seds_casadi.data.demos import Demo, Demos
 from seds_casadi.data.states import positions, state_demos
 from seds_casadi.data.synthetic import synthetic_loop
+from seds_casadi.fit.config import FitConfig
 from seds_casadi.fit.estimator import SEDS
-from seds_casadi.fit.second_order import BlockScaling
+from seds_casadi.fit.second_order import VELOCITY_SCALE, BlockScaling
+from seds_casadi.fit.state_candidates import fit_state_demos, rollout_score
 from seds_casadi.io.problem_file import parse_problem
 from seds_casadi.model.gmm import GMM, check_order
 from seds_casadi.simulate.states import rollout_states
@@ -83,11 +85,34 @@ def test_block_scaling_from_data_is_one_scalar_per_block():
     demos = state_demos(synthetic_loop(n_demos=2, n_steps=61))
     sc = BlockScaling.from_data(demos.X, demos.target)
     x, v = demos.X[:, :2], demos.X[:, 2:]
+    rms_v = np.sqrt(np.mean(np.sum(v**2, axis=1)) / 2)
     assert np.allclose(sc.scale[:2], np.sqrt(np.mean(np.sum(x**2, axis=1)) / 2))
-    assert np.allclose(sc.scale[2:], np.sqrt(np.mean(np.sum(v**2, axis=1)) / 2))
+    assert np.allclose(sc.scale[2:], VELOCITY_SCALE * rms_v)
     Z, Zd = sc.data(demos.X, demos.Xd)
     assert np.allclose(np.sqrt(np.mean(np.sum(Z[:, :2]**2, axis=1)) / 2), 1.0)
-    assert np.allclose(np.sqrt(np.mean(np.sum(Z[:, 2:]**2, axis=1)) / 2), 1.0)
+    assert np.allclose(np.sqrt(np.mean(np.sum(Z[:, 2:]**2, axis=1)) / 2), 1.0 / VELOCITY_SCALE)
+    # velocity_scale = 1: the velocity block at its RMS speed
+    plain = BlockScaling.from_data(demos.X, demos.target, velocity_scale=1.0)
+    assert np.allclose(plain.scale[2:], rms_v) and np.allclose(plain.scale[:2], sc.scale[:2])
+    with pytest.raises(InputError, match="velocity_scale"):
+        BlockScaling.from_data(demos.X, demos.target, velocity_scale=0.0)
+
+
+def test_the_block_ratio_is_the_stiffness_p_eq_i_leaves_an_exact_xdot_eq_v():
+    # xdot = v in z: A_xx = 0, A_xv = rho I; A + A^T <= 0 then forces A_vx = -rho I, and in
+    # user units vdot = -rho^2 (x - x*) + A_vv v whatever the damping A_vv
+    s_x, s_v, rho = 0.2, 1.5, 1.5 / 0.2
+    sc = BlockScaling(np.zeros(2), np.array([s_x, s_v]))
+    for damping in (-0.5, -3.0):
+        Az = np.array([[0.0, rho], [-rho, damping]])
+        assert np.max(np.linalg.eigvalsh(Az + Az.T)) <= 1e-12
+        S = np.diag(sc.scale)
+        A_user = S @ Az @ np.linalg.inv(S)
+        np.testing.assert_allclose(A_user[0], [0.0, 1.0], atol=1e-12)  # xdot = v
+        assert A_user[1, 0] == pytest.approx(-rho**2)
+        # any other spring with xdot = v breaks condition (b) for P = I in z
+        Az_other = np.array([[0.0, rho], [-1.2 * rho, damping]])
+        assert np.max(np.linalg.eigvalsh(Az_other + Az_other.T)) > 0
 
 
 def test_estimator_order_2_refuses_inconsistent_inputs():
@@ -139,15 +164,15 @@ def test_second_order_fit_is_verified_as_the_2d_field_in_user_units(tmp_path):
 
 def test_a_warm_start_at_order_2_starts_from_the_model_in_the_fit_units():
     from seds_casadi.data.states import state_demos as states_of
-    from seds_casadi.fit.config import FitConfig
     from seds_casadi.fit.second_order import fit_states
 
     s = states_of(_damped_oscillator_demos())
     options = {"solver_options": {"max_iter": 100}}
     first = fit_states(s.X, s.Xd, s.target, FitConfig(n_components=1, **options)).result
     again = fit_states(s.X, s.Xd, s.target, FitConfig(**options), init_model=first.model).result
-    # the user-unit model read as a scaled one starts near 657; mapped, it starts near the optimum
-    assert again.initial_objective_value < 4 * first.objective_value
+    # mapped into the fit's units, the warm start begins within a few percent of the optimum
+    gap = again.initial_objective_value - first.objective_value
+    assert 0 <= gap < 0.1 * abs(first.objective_value)
     assert abs(again.objective_value - first.objective_value) <= 1e-8 * abs(first.objective_value)
 
 
@@ -177,3 +202,93 @@ def test_problem_file_order_2_solves_through_the_cli(tmp_path):
     verdict = json.loads((out / "verify.json").read_text())
     assert model["order"] == 2 and model["dim"] == 4 and model["meta"]["state_scaling"] == "blocks"
     assert verdict["certified"] and len(verdict["attractor"]) == 4
+
+
+# ------------------------------------------------------------------ choosing by rollouts
+def _linear_model(A: np.ndarray) -> GMM:
+    """K = 1 on the 4-D state with ``xidot = A xi`` (target at the origin)."""
+    Sx = np.eye(4)
+    cov = np.block([[Sx, Sx @ A.T], [A @ Sx, A @ Sx @ A.T + 1e-3 * np.eye(4)]])
+    return GMM([1.0], [np.zeros(8)], [cov], np.zeros(4), {}, None, order=2)
+
+
+OSCILLATOR = np.block([[np.zeros((2, 2)), np.eye(2)], [-4.0 * np.eye(2), -1.5 * np.eye(2)]])
+
+
+def test_rollout_score_tells_the_demos_own_system_from_a_crawling_one():
+    demos = state_demos(_damped_oscillator_demos())
+    exact = rollout_score(_linear_model(OSCILLATOR), demos)
+    assert all(r["reached"] for r in exact["demos"])
+    assert exact["score"] < 0.01  # DTW per point under 1% of the extent
+    slow = rollout_score(_linear_model(0.02 * OSCILLATOR), demos)
+    assert not any(r["reached"] for r in slow["demos"])
+    assert slow["score"] >= 1.0
+    with pytest.raises(InputError, match="state demos"):
+        rollout_score(_linear_model(OSCILLATOR), _damped_oscillator_demos())
+
+
+def test_fit_state_demos_keeps_the_candidate_with_the_best_rollouts(monkeypatch):
+    import seds_casadi.fit.state_candidates as so
+
+    @dataclasses.dataclass
+    class Result:
+        model: GMM
+        status: str = "optimal"
+        info: dict = dataclasses.field(default_factory=dict)
+
+    calls = []
+
+    def fake_fit_states(X, Xd, attractor, config, **kw):
+        calls.append((config.seed, kw["velocity_scale"]))
+        # the second candidate is the demos' own system; the others crawl
+        good = len(calls) == 2
+        return type("Outcome", (), {"result": Result(_linear_model(OSCILLATOR if good else
+                                                                  0.02 * OSCILLATOR))})()
+
+    monkeypatch.setattr(so, "fit_states", fake_fit_states)
+    demos = state_demos(_damped_oscillator_demos())
+    out = fit_state_demos(demos, FitConfig(n_components=1, n_starts=2, seed=5, order=2,
+                                           velocity_scales=(8.0, 2.0)))
+    assert calls == [(5, 8.0), (6, 8.0), (5, 2.0), (6, 2.0)]
+    sel = out.result.info["start_selection"]
+    assert sel["chosen"]["seed"] == 6 and sel["chosen"]["velocity_scale"] == 8.0
+    assert len(sel["candidates"]) == 4
+    assert min(c["score"] for c in sel["candidates"]) == sel["chosen"]["score"]
+    with pytest.raises(InputError, match="state demos"):
+        fit_state_demos(_damped_oscillator_demos(), FitConfig(n_components=1, order=2))
+
+
+# ------------------------------------------------------------------ order-2 defaults
+def test_order_2_defaults_are_its_own_recommended_configuration(tmp_path):
+    from seds_casadi.fit.config import RECOMMENDED, RECOMMENDED_ORDER_2, VELOCITY_SCALES
+
+    assert RECOMMENDED_ORDER_2["objective"] != RECOMMENDED["objective"]
+    est = SEDS(order=2)
+    config = est._check_params()
+    assert (config.objective, config.lyapunov) == (RECOMMENDED_ORDER_2["objective"],
+                                                   RECOMMENDED_ORDER_2["lyapunov"])
+    assert config.velocity_scales == VELOCITY_SCALES
+    first = SEDS()._check_params()
+    assert (first.objective, first.lyapunov) == (RECOMMENDED["objective"], RECOMMENDED["lyapunov"])
+    # what the user names wins over the recommendation
+    assert SEDS(order=2, objective="likelihood")._check_params().objective == "likelihood"
+    # a problem file that names only its data gets the same
+    data_only = write(tmp_path, '[data]\nsource = "lasa"\nshape = "Sine"\norder = 2\n')
+    spec = parse_problem(data_only)
+    assert (spec["objective"]["kind"], spec["constraints"]["lyapunov"]) == (
+        RECOMMENDED_ORDER_2["objective"], RECOMMENDED_ORDER_2["lyapunov"])
+    assert spec.fit_config().velocity_scales == VELOCITY_SCALES
+    with pytest.raises(InputError, match="velocity_scales"):
+        SEDS(order=2, velocity_scales=(8.0, 0.0))._check_params()
+
+
+def test_learn_at_order_2_scores_the_candidates_by_their_rollouts(monkeypatch):
+    import seds_casadi.fit.learn as learn_module
+
+    seen = []
+    monkeypatch.setattr(learn_module, "fit_state_demos",
+                        lambda demos, config, **kw: seen.append((demos, config)) or "chosen")
+    demos = state_demos(_damped_oscillator_demos())
+    config = FitConfig(n_components=1, order=2)
+    assert learn_module.learn(demos.X, demos.Xd, demos.target, config, demos=demos) == "chosen"
+    assert seen == [(demos, config)]
