@@ -38,11 +38,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..core.checks import as_array
 from ..core.exceptions import InputError, SolverWarning
-from ..core.params import Integer, Options, Real, check
 from ..core.status import OPTIMAL, OPTIMAL_INACCURATE, SOLVER_ERROR
-from ..data.demos import Demo, Demos
 from ..model.encodings import resolve_encoding
 from ..model.gmm import GMM, parameter_count
 from ..model.lyapunov import normalize_metric
@@ -54,22 +51,14 @@ from ..nlp.parametrize import (
     residual_covariances,
     theta_from_model,
 )
-from ..nlp.rollout import (
-    INTEGRATORS,
-    ROLLOUT_HESSIANS,
-    ROLLOUT_VARIABLES,
-    RolloutProblem,
-    WindowVector,
-    build_rollout_problem,
-    numpy_rollout,
-    shooting_windows,
-)
+from ..nlp.rollout import RolloutProblem, build_rollout_problem
 from ..nlp.scaling import Scaling
-from ..nlp.settings import DEFAULT_MARGIN, SOLVERS
+from ..nlp.settings import DEFAULT_MARGIN
+from ..nlp.shooting import WindowVector, shooting_windows
 from ..nlp.solvers import map_status
-from ..verification.certificate import is_certified
-from ..verification.measures import dtw_distance
 from .result import SolveResult, iteration_history
+from .rollout_guard import reproduction
+from .rollout_inputs import check_demos, check_options, check_start
 from .solve import certificate, choose_order
 
 DEFAULT_VELOCITY_WEIGHT = 1.0
@@ -85,18 +74,7 @@ IMPROVEMENT_RTOL = 1e-9
 """A point is better than the start when its objective is lower by this fraction."""
 BACKTRACK_STEPS = (1.0, 0.5, 0.25, 0.125)
 """Fractions of the step from the start to the solver's point tried, in order, until one passes
-the reproduction guard (:func:`_reproduction`)."""
-PERTURB_REL = 0.05
-"""Perturbed starts of the guard: this times the data extent from each demo's start, along
-each axis both ways."""
-REACH_REL = 1e-2
-"""A guard rollout reaches the target when it ends within this times the data extent ..."""
-REACH_TIME_FACTOR = 3.0
-"""... after this times the longest demo's duration."""
-REACH_STEPS = 600
-"""RK4 steps of a guard rollout over that horizon."""
-
-
+the reproduction guard (:func:`~seds_casadi.fit.rollout_guard.reproduction`)."""
 def fit_rollout(demos, start_model: GMM, *, margin: float | None = None,
                 velocity_weight: float = DEFAULT_VELOCITY_WEIGHT,
                 subsample: int = DEFAULT_SUBSAMPLE, horizon: int | None = DEFAULT_HORIZON,
@@ -144,11 +122,11 @@ def fit_rollout(demos, start_model: GMM, *, margin: float | None = None,
     InputError
         A demo the windows cannot be built from (named), an uncertified start, a bad option.
     """
-    demo_list = _check_demos(demos, start_model)
-    opts = _check_options(start_model.meta.get("margin", DEFAULT_MARGIN) if margin is None
+    demo_list = check_demos(demos, start_model)
+    opts = check_options(start_model.meta.get("margin", DEFAULT_MARGIN) if margin is None
                           else margin, velocity_weight, subsample, horizon, stride, integrator,
                           hessian, solver, variables)
-    _check_start(start_model, opts["margin"])
+    check_start(start_model, opts["margin"])
     t0 = time.perf_counter()
     setup = _Refinement.create(demo_list, start_model, opts)
     built = setup.rp.problem.solver(solver, solver_options)
@@ -172,73 +150,6 @@ def _report(result: SolveResult, run, log) -> None:
         warnings.warn(f"rollout refinement ended with status {result.status!r} "
                       f"({run.raw_status}); returned the {source} point", SolverWarning,
                       stacklevel=3)
-
-
-# ------------------------------------------------------------------ input checks
-def _check_options(margin, velocity_weight, subsample, horizon, stride, integrator, hessian,
-                   solver, variables) -> dict:
-    return {"margin": float(check("margin", margin, Real(0))),
-            "velocity_weight": float(check("velocity_weight", velocity_weight, Real(0))),
-            "subsample": int(check("subsample", subsample, Integer(1))),
-            "horizon": None if horizon is None else int(check("horizon", horizon, Integer(1))),
-            "stride": None if stride is None else int(check("stride", stride, Integer(1))),
-            "integrator": check("integrator", integrator, Options(INTEGRATORS)),
-            "hessian": check("hessian", hessian, Options(ROLLOUT_HESSIANS)),
-            "solver": check("solver", solver, Options(SOLVERS)),
-            "variables": check("variables", variables, Options(ROLLOUT_VARIABLES))}
-
-
-def _check_demos(demos, model: GMM) -> list:
-    """``[(positions, velocities, times)]`` of every demo, each checked, named by its index."""
-    if not isinstance(model, GMM):
-        raise InputError(f"Expected start_model as a GMM, got {type(model).__name__}")
-    if isinstance(demos, Demos):
-        scale = 1.0 + float(np.abs(model.attractor).max())
-        if demos.n_dims == model.n_dims and \
-                np.abs(demos.target - model.attractor).max() > 1e-9 * scale:
-            raise InputError(f"Expected the demos' target {demos.target.tolist()} to be the start "
-                             f"model's attractor {model.attractor.tolist()}")
-        demos = demos.demos
-    if isinstance(demos, (Demo, np.ndarray)) or not hasattr(demos, "__len__") or not len(demos):
-        raise InputError(f"Expected demos as a Demos or a non-empty sequence of demos, got "
-                         f"{type(demos).__name__}")
-    return [_check_demo(i, demo, model.n_dims) for i, demo in enumerate(demos)]
-
-
-def _check_demo(i: int, demo, d: int) -> tuple:
-    """One demo's ``(positions (n, d), velocities (n, d), times (n,))``; the message names it."""
-    if isinstance(demo, Demo):
-        demo = (demo.positions, demo.velocities, demo.times)
-    if not isinstance(demo, (tuple, list)) or len(demo) != 3:
-        raise InputError(f"demo {i}: expected a Demo or (positions, velocities, times), got "
-                         f"{type(demo).__name__}")
-    if demo[2] is None:
-        raise InputError(f"demo {i}: expected time stamps, got none")
-    try:
-        pos = as_array("positions", demo[0], 2, f"(n_steps, {d})")
-        vel = as_array("velocities", demo[1], 2, f"(n_steps, {d})")
-        t = as_array("times", demo[2], 1, "(n_steps,)")
-    except InputError as exc:
-        raise InputError(f"demo {i}: {exc}") from None
-    if pos.shape[1] != d or vel.shape != pos.shape or t.shape != (pos.shape[0],):
-        raise InputError(f"demo {i}: expected positions and velocities (n_steps, {d}) and times "
-                         f"(n_steps,), got {pos.shape}, {vel.shape} and {t.shape}")
-    if pos.shape[0] < 2:
-        raise InputError(f"demo {i}: expected at least 2 samples, got {pos.shape[0]}")
-    steps = np.diff(t)
-    if np.any(steps <= 0):
-        j = int(np.argmax(steps <= 0))
-        raise InputError(f"demo {i}: expected strictly increasing times, got {t[j]:g} then "
-                         f"{t[j + 1]:g} at samples {j} and {j + 1}")
-    return pos, vel, t
-
-
-def _check_start(model: GMM, margin: float) -> None:
-    if not is_certified(model, margin):
-        lam = certificate(model, margin)["lambda_max"]
-        raise InputError(f"Expected a start model certified for margin {margin:g}, got "
-                         f"generalised rates {np.round(lam, 6).tolist()} (each must be <= "
-                         f"-{margin:g})")
 
 
 # ------------------------------------------------------------------ the refinement
@@ -277,7 +188,7 @@ class _Refinement:
     lbx: np.ndarray
     ubx: np.ndarray
     demo_list: list
-    start_repro: tuple  # _reproduction of the start
+    start_repro: tuple  # reproduction() of the start
     P: np.ndarray  # the start's metric, normalised
 
     @classmethod
@@ -307,7 +218,7 @@ class _Refinement:
                           1.0 / (parts[1] if parts[1] > 0 else 1.0))
         lbx, ubx = _bounds(rp, theta0)
         return cls(rp, start, X, Xd, scaling, p, theta0, opts, parts, lbx, ubx, demo_list,
-                   _reproduction(start, demo_list), P)
+                   reproduction(start, demo_list), P)
 
     def parts(self, theta) -> tuple[float, float]:
         """Unweighted ``(J_mse, J_roll)`` at ``theta`` (scaled units)."""
@@ -407,61 +318,17 @@ def _interruptible(recorder):
             signal.signal(sig, old)
 
 
-def _reproduction(model: GMM, demo_list: list) -> tuple[float, float, int]:
-    """The guard's measures on the training demos.
-
-    Returns
-    -------
-    dtw : float
-        Mean DTW distance between each demo and the RK4 rollout from its start on its own
-        time stamps (a reproduction, timing included).
-    rms : float
-        RMS distance between those rollouts and the demos, point by point in time.
-    reached : int
-        Rollouts from the demos' starts and from starts ``PERTURB_REL`` of the data extent away
-        (each axis, both ways) that end within ``REACH_REL`` of the extent from the target after
-        ``REACH_TIME_FACTOR`` times the longest demo's duration.
-    """
-    n_max = max(len(t) for _, _, t in demo_list)
-    grids = np.array([np.r_[t - t[0], np.full(n_max - len(t), t[-1] - t[0])]
-                      for _, _, t in demo_list])  # padded: zero steps stay put
-    with np.errstate(all="ignore"):  # a rollout that leaves the floats did not reach
-        X = numpy_rollout(model, np.array([pos[0] for pos, _, _ in demo_list]), grids)
-    paths = [X[:len(t), i] for i, (_, _, t) in enumerate(demo_list)]
-    if not all(np.all(np.isfinite(path)) for path in paths):
-        return np.inf, np.inf, 0
-    dtw = float(np.mean([dtw_distance(path, pos) for path, (pos, _, _) in zip(paths, demo_list,
-                                                                               strict=True)]))
-    sq = sum(float(np.sum((path - pos) ** 2)) for path, (pos, _, _) in zip(paths, demo_list,
-                                                                           strict=True))
-    rms = float(np.sqrt(sq / sum(len(t) for _, _, t in demo_list)))
-    return dtw, rms, _reached(model, demo_list, REACH_TIME_FACTOR * float(grids[:, -1].max()))
-
-
-def _reached(model: GMM, demo_list: list, horizon: float) -> int:
-    """How many guard starts (:func:`_reproduction`) reach the target within ``horizon``."""
-    pooled = np.vstack([pos for pos, _, _ in demo_list])
-    extent = float(np.linalg.norm(np.ptp(pooled, axis=0)))
-    d = pooled.shape[1]
-    shifts = np.vstack([np.zeros(d), PERTURB_REL * extent * np.vstack([np.eye(d), -np.eye(d)])])
-    starts = np.vstack([pos[0] + shifts for pos, _, _ in demo_list])
-    with np.errstate(all="ignore"):
-        end = numpy_rollout(model, starts, np.linspace(0.0, horizon, REACH_STEPS + 1))[-1]
-    gap = np.linalg.norm(end - model.attractor, axis=1)
-    return int(np.sum(np.isfinite(gap) & (gap <= REACH_REL * extent)))
-
-
 def _passes(setup: _Refinement, theta, f0: float) -> GMM | None:
     """The certified model of ``theta`` if it is lower in objective than the start, no worse in
     the window term, in the DTW of whole reproductions of the training demos, and reaches the
-    target from as many guard starts (:func:`_reproduction`)."""
+    target from as many guard starts (:func:`~seds_casadi.fit.rollout_guard.reproduction`)."""
     if not setup.objective(theta) < f0 * (1 - IMPROVEMENT_RTOL) or \
             setup.parts(theta)[1] > setup.start_parts[1]:
         return None
     model = setup.certified(theta)
     if model is None:
         return None
-    dtw, _, reached = _reproduction(model, setup.demo_list)
+    dtw, _, reached = reproduction(model, setup.demo_list)
     dtw0, _, reached0 = setup.start_repro
     return model if dtw <= dtw0 and reached >= reached0 else None
 
@@ -520,10 +387,10 @@ def _result(setup: _Refinement, run, status: str, source: str, theta, build_s: f
 
 def _info(setup: _Refinement, model: GMM, theta, source: str, solver_options, run) -> dict:
     """The window term's RMS error (user units), the MSE, the guard's measures
-    (:func:`_reproduction`) before and after, and the settings."""
+    (:func:`~seds_casadi.fit.rollout_guard.reproduction`) before and after, and the settings."""
     rp, s = setup.rp, setup.scaling
     roll = setup.parts(theta)[1]
-    dtw, rms, reached = _reproduction(model, setup.demo_list)
+    dtw, rms, reached = reproduction(model, setup.demo_list)
     return {"rollout": {"rms_start": s.pos * float(np.sqrt(2 * setup.start_parts[1])),
                         "rms": s.pos * float(np.sqrt(2 * roll)),
                         "mse_start": numpy_objective(setup.start, setup.X, setup.Xd, "mse"),

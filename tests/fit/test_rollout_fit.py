@@ -13,8 +13,8 @@ from seds_casadi.fit.result import SolveResult
 from seds_casadi.fit.rollout_fit import fit_rollout
 from seds_casadi.fit.solve import solve
 from seds_casadi.model.zoo import counterexample
-from seds_casadi.nlp.rollout import numpy_rollout, shooting_windows
 from seds_casadi.nlp.settings import DEFAULT_MARGIN
+from seds_casadi.nlp.shooting import numpy_rollout, shooting_windows
 from seds_casadi.verification.measures import dtw_distance
 from seds_casadi.verification.verify import verify
 

@@ -10,15 +10,13 @@ from seds_casadi.nlp.layout import Layout
 from seds_casadi.nlp.objectives import component_terms
 from seds_casadi.nlp.parametrize import blocks_from_theta, model_from_blocks, theta_from_model
 from seds_casadi.nlp.rollout import (
-    WindowVector,
     build_rollout_problem,
-    numpy_rollout,
-    shooting_windows,
     trajectory_function,
     window_derivatives_function,
     window_loss_function,
 )
 from seds_casadi.nlp.scaling import Scaling
+from seds_casadi.nlp.shooting import WindowVector, numpy_rollout, shooting_windows
 from tests.tolerances import TOL_EXACT
 
 FLOOR, DELTA, MARGIN = 1e-4, 1e-8, 0.05
