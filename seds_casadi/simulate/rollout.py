@@ -24,6 +24,7 @@ from ..core.exceptions import InputError
 from .field import as_field, numerical_jacobian
 from .ivp import ivp_rollout
 from .motion import as_pushes, as_target, limit_speed
+from .obstacles import ModulatedField, check_outside
 from .plan import RolloutResult, _Plan, _result
 
 DEFAULT_TOL_REL = 1e-3  # convergence radius, relative to the largest start distance
@@ -99,6 +100,9 @@ def rollout(field, starts, *, attractor, dt: float | None = None, max_time: floa
     ----------
     field : GMM or callable
         ``f(X: (n, d)) -> (n, d)``; a GMM is evaluated through :class:`~seds_casadi.simulate.field.GMRField`.
+        A field modulated around obstacles (:func:`~seds_casadi.simulate.obstacles.modulated`)
+        is called with the time when an obstacle moves; a start on or inside an obstacle is
+        refused, and so is a moving target.
     starts : array_like, shape (n_starts, n_dims)
     attractor : array_like (n_dims,), callable ``t -> (n_dims,)``, or TargetPath
         The target.  A moving one (callable or :class:`~seds_casadi.simulate.motion.TargetPath`)
@@ -144,6 +148,8 @@ def rollout(field, starts, *, attractor, dt: float | None = None, max_time: floa
     starts = as_array("starts", starts, 2, "(n_starts, n_dims)")
     if starts.shape[0] == 0:
         raise InputError("Expected at least one start, got starts with shape (0, d)")
+    if isinstance(f, ModulatedField):
+        check_outside(starts, f.obstacles)
     plan = _make_plan(f, starts, attractor, dt, max_time, tol, divergence_factor, perturbation,
                       pushes, max_speed, feed_forward, settle_time, stop, method)
     if method == "euler":
@@ -171,6 +177,9 @@ def _make_plan(f, starts, attractor, dt, max_time, tol, divergence_factor, pertu
     _check_settings(dt, max_time, tol, divergence_factor, max_speed, settle_time, stop, method)
     d = starts.shape[1]
     target = as_target(attractor, d, settle_time)
+    if target.moving and isinstance(f, ModulatedField):
+        raise InputError("Expected a fixed target with obstacles (the obstacles are placed in the "
+                         "world, the field is translated with a moving target), got a moving one")
     pushes = as_pushes(pushes, d)
     settle = max([target.stop_time, *(p.time for p in pushes)])
     own = getattr(f, "attractor", None)
@@ -190,7 +199,8 @@ def _make_plan(f, starts, attractor, dt, max_time, tol, divergence_factor, pertu
     tol = DEFAULT_TOL_REL * scale if tol is None else float(tol)
 
     def velocity(t: float, X: np.ndarray) -> np.ndarray:
-        V = np.asarray(f(X - (target.position(t) - ref)), dtype=float)
+        Y = X - (target.position(t) - ref)
+        V = np.asarray(f(Y, t) if getattr(f, "time_varying", False) else f(Y), dtype=float)
         if feed_forward:
             V = V + target.velocity(t)
         V = limit_speed(V, max_speed)
