@@ -156,6 +156,9 @@ def _add_simulate_command(command) -> None:
     p.add_argument("--time", type=POSITIVE, help="time limit (default: automatic)")
     p.add_argument("--method", choices=("euler", "solve_ivp"), default="euler",
                    help="integrator (default euler)")
+    p.add_argument("--obstacles", metavar="FILE",
+                   help="avoid the obstacles of this TOML file ([[obstacle]] tables, "
+                        "docs/problem_format.md) by modulating the field; starts inside are refused")
     _out_options(p, "output folder (rollouts.csv, simulate.json, rollouts.png)")
 
 

@@ -10,7 +10,8 @@ from matplotlib.figure import Figure
 from .plotting import PAIRS_3D, plot_paths_3d, plot_streamlines, trajectories_of
 
 
-def figure_rollouts(field, result, demos=None, extent=None, attractor=None) -> Figure:
+def figure_rollouts(field, result, demos=None, extent=None, attractor=None,
+                    obstacles=()) -> Figure:
     """Rollouts of :func:`seds_casadi.simulate.rollout.rollout` with their target paths and pushes.
 
     ``d = 2``: streamlines of ``field`` (at its own attractor) on one panel; ``d = 3``: 3-D axes
@@ -27,6 +28,8 @@ def figure_rollouts(field, result, demos=None, extent=None, attractor=None) -> F
         Default: around the rollouts and targets.
     attractor : array_like, optional
         The model's own attractor, marked.
+    obstacles : sequence of Obstacle
+        Drawn where they are at ``t = 0`` (their boundary ``Gamma = 1``, safety included).
     """
     paths = trajectories_of(result)
     d = paths[0].shape[1]
@@ -38,6 +41,7 @@ def figure_rollouts(field, result, demos=None, extent=None, attractor=None) -> F
         grid = fig.add_gridspec(3, 2, height_ratios=(1.6, 1.6, 1))
         ax3 = fig.add_subplot(grid[0, 0], projection="3d")
         plot_paths_3d(ax3, demos, paths, att, moving)
+        draw_obstacles_3d(ax3, obstacles)
         ax3.legend(loc="upper left", fontsize=7)
         cells = [(pair, fig.add_subplot(grid[(i + 1) // 2, (i + 1) % 2]))
                  for i, pair in enumerate(PAIRS_3D)]
@@ -46,11 +50,13 @@ def figure_rollouts(field, result, demos=None, extent=None, attractor=None) -> F
         grid = fig.add_gridspec(2, 1, height_ratios=(2.2, 1))
         cells = [((0, 1), fig.add_subplot(grid[0, 0]))]
     for n, (pair, ax) in enumerate(cells):
-        shown = paths + ([demo.positions for demo in demos.demos] if demos is not None else [])
+        shown = paths + ([demo.positions for demo in demos.demos] if demos is not None else []) \
+            + [ob.boundary(30).reshape(-1, d) for ob in obstacles]
         ext = extent if extent is not None else _extent_around(shown, targets, pair)
-        plot_streamlines(ax, field, ext, demos=demos, rollouts=paths, attractor=att, axes=pair,
-                         n_grid=60, density=1.0)
+        plot_streamlines(ax, _outside(field, obstacles), ext, demos=demos, rollouts=paths,
+                         attractor=att, axes=pair, n_grid=60, density=1.0)
         _mark_targets(ax, moving, pair)
+        draw_obstacles(ax, obstacles, pair)
         _mark_pushes(ax, result, pair)
         if n == 0:
             ax.legend(loc="lower right", fontsize=7)
@@ -100,3 +106,43 @@ def _mark_pushes(ax, result, pair) -> None:
             a, b = path[j][list(pair)], path[j + 1][list(pair)]
             ax.annotate("", xy=b, xytext=a, arrowprops={"arrowstyle": "->", "color": "tab:purple",
                                                         "lw": 1.4})
+
+
+def draw_obstacles(ax, obstacles, pair=(0, 1)) -> None:
+    """Each obstacle's boundary at ``t = 0`` (``d = 2``) or its projection on the coordinates
+    ``pair`` (``d = 3``), filled grey; a moving one gets an arrow along its velocity."""
+    from scipy.spatial import ConvexHull
+
+    for i, ob in enumerate(obstacles):
+        pts = ob.boundary(60).reshape(-1, ob.n_dims)[:, list(pair)]
+        pts = pts[ConvexHull(pts).vertices]  # the obstacle is convex, so is its projection
+        ax.fill(pts[:, 0], pts[:, 1], color="0.35", alpha=0.45, lw=1.0, ec="k",
+                label="obstacle" if i == 0 else None, zorder=3)
+        if ob.moving:
+            c, v = ob.center[list(pair)], ob.velocity[list(pair)]
+            ax.annotate("", xy=c + v, xytext=c, zorder=4,
+                        arrowprops={"arrowstyle": "->", "color": "k", "lw": 1.4})
+
+
+def draw_obstacles_3d(ax, obstacles) -> None:
+    """Each 3-D obstacle's boundary surface at ``t = 0``, as a wire frame."""
+    for i, ob in enumerate(obstacles):
+        S = ob.boundary(18)
+        ax.plot_wireframe(S[..., 0], S[..., 1], S[..., 2], color="0.35", lw=0.5,
+                          label="obstacle" if i == 0 else None)
+
+
+def _outside(field, obstacles):
+    """``field`` with NaN inside the obstacles (no streamlines drawn there)."""
+    if not obstacles:
+        return field
+
+    def masked(X):
+        X = np.atleast_2d(np.asarray(X, float))
+        V = np.array(field(X), dtype=float)
+        inside = np.any([ob.gamma(X) < 1 for ob in obstacles], axis=0)
+        V[inside] = np.nan
+        return V
+
+    masked.n_dims = getattr(field, "n_dims", None)
+    return masked

@@ -49,7 +49,27 @@ def _inputs(args):
     pushes = [parse_push(text, model.n_dims) for text in args.push or []]
     target = (load_target_path(args.target_path, model.n_dims) if args.target_path
               else model.attractor)
-    return model, starts, demos, target, pushes
+    return model, starts, demos, target, pushes, _obstacles(args, model, starts)
+
+
+def _obstacles(args, model, starts) -> list:
+    """The ``--obstacles`` file's obstacles, none of them holding a start or the target."""
+    from ..io.obstacle_file import load_obstacles
+    from ..simulate.obstacles import check_outside
+
+    obstacles_file = getattr(args, "obstacles", None)
+    if not obstacles_file:
+        return []
+    if args.target_path:
+        raise InputError(f"--obstacles {obstacles_file}: expected a fixed target with obstacles, "
+                         f"got --target-path {args.target_path} too")
+    obstacles = load_obstacles(obstacles_file, model.n_dims)
+    try:
+        check_outside(starts, obstacles)
+        check_outside(model.attractor, obstacles, "the target")
+    except InputError as exc:
+        raise InputError(f"--obstacles {obstacles_file}: {exc}") from None
+    return obstacles
 
 
 def rollouts_csv(result) -> str:
@@ -67,8 +87,11 @@ def rollouts_csv(result) -> str:
     return buf.getvalue()
 
 
-def summary_record(args, starts, result) -> dict:
-    """What goes in ``simulate.json``: the settings used and one entry per rollout."""
+def summary_record(args, starts, result, obstacles=()) -> dict:
+    """What goes in ``simulate.json``: the settings used and one entry per rollout (with
+    obstacles, also the obstacles, and per rollout its smallest ``Gamma`` and whether it
+    reached the target)."""
+    from ..simulate.obstacles import min_gamma
     from ..verification.measures import settling_time
 
     rows = []
@@ -79,34 +102,43 @@ def summary_record(args, starts, result) -> dict:
                      "converged": bool(result.converged[i]), "diverged": bool(result.diverged[i]),
                      "final_distance": float(result.final_distance[i]),
                      "settling_time": settling_time(t, path, tg, result.tol, result.settle_time)})
+        if obstacles:
+            rows[-1].update(min_gamma=min_gamma(path, obstacles, t),
+                            reached_target=bool(result.converged[i]))
     settings = {"method": result.method, "dt": result.dt, "max_time": result.max_time,
                 "tol": result.tol, "settle_time": result.settle_time,
                 "divergence_radius": result.divergence_radius, "max_speed": result.max_speed,
                 "feed_forward": bool(args.feed_forward), "target_path": args.target_path,
                 "pushes": [{"time": p.time, "jump": p.jump.tolist()} for p in result.pushes]}
-    return jsonable({"model": str(args.model), "data": args.data, "settings": settings,
+    extra = {"obstacles_file": getattr(args, "obstacles", None),
+             "obstacles": [ob.as_dict() for ob in obstacles]} if obstacles else {}
+    return jsonable({"model": str(args.model), "data": args.data, "settings": settings, **extra,
                      "rollouts": rows, "n_converged": int(result.converged.sum()),
                      "n_rollouts": len(rows), "versions": library_versions()})
 
 
 def cmd_simulate(args, log) -> int:
-    """``seds-casadi simulate MODEL.json --start X.. [--push T:DX,..] [--target-path FILE] --out DIR``."""
+    """``seds-casadi simulate MODEL.json --start X.. [--push T:DX,..] [--target-path FILE]
+    [--obstacles FILE] --out DIR``."""
+    from ..simulate.obstacles import modulated
     from ..simulate.rollout import rollout
     from .rollout_figure import figure_rollouts
     from .rundir import RunFolder
 
-    with RunFolder(args.out, args.force, markers=SIMULATE_MARKERS,
-                   inputs=[args.model, *([args.target_path] if args.target_path else [])]) as run:
+    inputs = [args.model, *(f for f in (args.target_path, getattr(args, "obstacles", None)) if f)]
+    with RunFolder(args.out, args.force, markers=SIMULATE_MARKERS, inputs=inputs) as run:
         with stage("input"):
-            model, starts, demos, target, pushes = _inputs(args)
-            result = rollout(model, starts, attractor=target, pushes=pushes,
+            model, starts, demos, target, pushes, obstacles = _inputs(args)
+            field = modulated(model, obstacles) if obstacles else model
+            result = rollout(field, starts, attractor=target, pushes=pushes,
                              max_speed=args.max_speed, feed_forward=args.feed_forward,
                              max_time=args.time, method=args.method)
         with stage("report"):
-            record = summary_record(args, starts, result)
+            record = summary_record(args, starts, result, obstacles)
             write_text_atomic(run.path / "rollouts.csv", rollouts_csv(result))
             write_json_atomic(run.path / "simulate.json", record)
-            fig = figure_rollouts(model, result, demos=demos, attractor=model.attractor)
+            fig = figure_rollouts(field, result, demos=demos, attractor=model.attractor,
+                                  obstacles=obstacles)
             fig.savefig(run.path / "rollouts.png", dpi=90)
     for i, row in enumerate(record["rollouts"]):
         state = "converged" if row["converged"] else ("diverged" if row["diverged"] else
@@ -114,8 +146,9 @@ def cmd_simulate(args, log) -> int:
         settled = "never settled" if row["settling_time"] is None else \
             f"settled at t = {row['settling_time']:.4g}"
         distance = "inf" if row["final_distance"] is None else f"{row['final_distance']:.3g}"
+        avoid = "" if "min_gamma" not in row else f", smallest Gamma {row['min_gamma']:.4g}"
         print(f"rollout {i}: {state}, final distance {distance} to the target's final position, "
-              f"{settled}")
+              f"{settled}{avoid}")
     print(f"{record['n_converged']} of {record['n_rollouts']} rollouts converged (tol "
           f"{result.tol:.3g}, judged after t = {result.settle_time:.4g})")
     log(f"wrote {run.shown}/: rollouts.csv, simulate.json, rollouts.png")
