@@ -16,6 +16,7 @@ from .data.files import load_csv, load_npz
 from .data.lasa import load_lasa, protocol_p1
 from .data.preprocess import preprocess
 from .model.gmm import GMM
+from .simulate.obstacles import Obstacle, modulated
 from .verification.verify import verify
 
 # casadi loads only when the estimator is first used
@@ -41,12 +42,14 @@ __all__ = [
     "ModelFileError",
     "NotCertifiedError",
     "NotFittedError",
+    "Obstacle",
     "ProblemFileError",
     "SEDSError",
     "SolverError",
     "load_csv",
     "load_lasa",
     "load_npz",
+    "modulated",
     "preprocess",
     "protocol_p1",
     "verify",

@@ -110,7 +110,15 @@ def _mark_pushes(ax, result, pair) -> None:
 
 def draw_obstacles(ax, obstacles, pair=(0, 1)) -> None:
     """Each obstacle's boundary at ``t = 0`` (``d = 2``) or its projection on the coordinates
-    ``pair`` (``d = 3``), filled grey; a moving one gets an arrow along its velocity."""
+    ``pair`` (``d = 3``), filled grey; a moving one gets an arrow along its velocity.
+
+    Parameters
+    ----------
+    ax : matplotlib Axes
+    obstacles : sequence of Obstacle
+    pair : (int, int)
+        The coordinates shown.
+    """
     from scipy.spatial import ConvexHull
 
     for i, ob in enumerate(obstacles):

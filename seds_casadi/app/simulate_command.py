@@ -90,7 +90,15 @@ def rollouts_csv(result) -> str:
 def summary_record(args, starts, result, obstacles=()) -> dict:
     """What goes in ``simulate.json``: the settings used and one entry per rollout (with
     obstacles, also the obstacles, and per rollout its smallest ``Gamma`` and whether it
-    reached the target)."""
+    reached the target).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+    starts : ndarray, shape (n_starts, d)
+    result : RolloutResult
+    obstacles : sequence of Obstacle
+    """
     from ..simulate.obstacles import min_gamma
     from ..verification.measures import settling_time
 

@@ -2,6 +2,7 @@
 CasADi Functions.
 
 - :mod:`~seds_casadi.io.problem_file`: the TOML problem file, its schema and its data;
+- :mod:`~seds_casadi.io.obstacle_file`: TOML obstacle files (``[[obstacle]]`` tables);
 - :mod:`~seds_casadi.io.interchange`: ``.mat``, text and YAML models;
 - :mod:`~seds_casadi.io.functions`: a model as a CasADi Function, ``.casadi`` files;
 - :mod:`~seds_casadi.io.codegen`: generated C with plain wrappers for controllers.

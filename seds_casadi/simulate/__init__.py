@@ -6,7 +6,9 @@
 - :mod:`~seds_casadi.simulate.ivp`: implicit integrators, and ``extend`` for stalled rollouts;
 - :mod:`~seds_casadi.simulate.plan`: a batch's settings and its :class:`RolloutResult`;
 - :mod:`~seds_casadi.simulate.motion`: moving targets, pushes, a velocity limit;
-- :mod:`~seds_casadi.simulate.states`: second-order rollouts from ``(x0, v0)``.
+- :mod:`~seds_casadi.simulate.states`: second-order rollouts from ``(x0, v0)``;
+- :mod:`~seds_casadi.simulate.obstacles`: a field modulated around convex, possibly moving
+  obstacles (``Obstacle``, ``modulated``).
 
 May import: :mod:`seds_casadi.core`, :mod:`seds_casadi.model`.
 """

@@ -100,16 +100,35 @@ class Obstacle:
         return bool(np.any(self.velocity != 0))
 
     def center_at(self, t: float = 0.0) -> np.ndarray:
-        """The centre at time ``t``, shape (d,)."""
+        """The centre at time ``t``, shape (d,).
+
+        Parameters
+        ----------
+        t : float
+        """
         return self.center + self.velocity * t
 
     def gamma(self, X, t: float = 0.0) -> np.ndarray:
-        """``Gamma`` at ``X`` (n, d), shape (n,): 1 on the boundary, > 1 outside."""
+        """``Gamma`` at ``X`` (n, d), shape (n,): 1 on the boundary, > 1 outside.
+
+        Parameters
+        ----------
+        X : array_like, shape (n, d)
+        t : float
+            The time (where a moving obstacle is).
+        """
         Z = self._scaled(X, t)
         return np.sum(np.abs(Z) ** (2 * self.power), axis=1)
 
     def normal(self, X, t: float = 0.0) -> np.ndarray:
-        """The unit outward normal ``grad Gamma / |grad Gamma|`` at ``X`` (n, d), shape (n, d)."""
+        """The unit outward normal ``grad Gamma / |grad Gamma|`` at ``X`` (n, d), shape (n, d).
+
+        Parameters
+        ----------
+        X : array_like, shape (n, d)
+        t : float
+            The time (where a moving obstacle is).
+        """
         Z = self._scaled(X, t)
         p, a = self.power, self.safety * self.axes
         G = (2 * p / a) * np.sign(Z) * np.abs(Z) ** (2 * p - 1)  # in the obstacle frame
@@ -123,7 +142,13 @@ class Obstacle:
 
     def boundary(self, n_points: int = 100) -> np.ndarray:
         """Points of the boundary ``Gamma = 1`` at ``t = 0``: ``d = 2`` a closed curve
-        (n_points, 2); ``d = 3`` a (n_points, n_points, 3) surface grid."""
+        (n_points, 2); ``d = 3`` a (n_points, n_points, 3) surface grid.
+
+        Parameters
+        ----------
+        n_points : int
+            Points per curve (per direction of the surface grid).
+        """
         if self.n_dims == 2:
             s = np.linspace(0, 2 * np.pi, n_points)
             U = np.stack([np.cos(s), np.sin(s)], axis=-1)
@@ -247,7 +272,16 @@ def modulation_matrix(n: np.ndarray, lam_n: float, lam_t: float) -> np.ndarray:
 
 def modulate(X, V, obstacles: Sequence[Obstacle], t: float = 0.0) -> np.ndarray:
     """The modulated velocity ``M (V - v_o) + v_o`` at ``X`` (n, d) of the field values ``V``
-    (n, d), shape (n, d).  No obstacles: ``V`` itself."""
+    (n, d), shape (n, d).  No obstacles: ``V`` itself.
+
+    Parameters
+    ----------
+    X, V : array_like, shape (n, d)
+    obstacles : sequence of Obstacle
+        ``M = M_1 M_2 .. M_N`` in this order.
+    t : float
+        The time (where moving obstacles are).
+    """
     X, V = np.atleast_2d(np.asarray(X, float)), np.atleast_2d(np.asarray(V, float))
     if not obstacles:
         return V
@@ -266,8 +300,15 @@ def modulate(X, V, obstacles: Sequence[Obstacle], t: float = 0.0) -> np.ndarray:
 
 
 def min_gamma(path, obstacles: Sequence[Obstacle], times=None) -> float:
-    """The smallest ``Gamma`` of any obstacle along ``path`` (m, d) (at ``times`` (m,) for
-    moving obstacles); ``inf`` without obstacles."""
+    """The smallest ``Gamma`` of any obstacle along ``path`` (m, d); ``inf`` without obstacles.
+
+    Parameters
+    ----------
+    path : array_like, shape (m, d)
+    obstacles : sequence of Obstacle
+    times : array_like, shape (m,), optional
+        The time of each state (needed for moving obstacles; default all 0).
+    """
     path = np.atleast_2d(np.asarray(path, float))
     times = np.zeros(len(path)) if times is None else np.asarray(times, float)
     best = np.inf
@@ -317,7 +358,13 @@ class ModulatedField:
         return modulate(X, self.field(X), self.obstacles, t)
 
     def gamma(self, X, t: float = 0.0) -> np.ndarray:
-        """Every obstacle's ``Gamma`` at ``X`` (n, d), shape (n, N)."""
+        """Every obstacle's ``Gamma`` at ``X`` (n, d), shape (n, N).
+
+        Parameters
+        ----------
+        X : array_like, shape (n, d)
+        t : float
+        """
         return np.stack([ob.gamma(X, t) for ob in self.obstacles], axis=1)
 
 
@@ -338,6 +385,13 @@ def modulated(field, obstacles: Sequence[Obstacle]) -> ModulatedField:
 
 def check_outside(points, obstacles: Sequence[Obstacle], what: str = "start") -> None:
     """Refuse a point (rows of ``points`` (m, d)) on or inside an obstacle at ``t = 0``.
+
+    Parameters
+    ----------
+    points : array_like, shape (m, d) or (d,)
+    obstacles : sequence of Obstacle
+    what : str
+        What the points are, for the message.
 
     Raises
     ------
