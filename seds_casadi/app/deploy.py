@@ -78,8 +78,9 @@ def _export_files(model: GMM, fmt: str, folder: Path, name: str) -> dict:
     """Write ``model`` in format ``fmt`` into ``folder`` as ``name.<ext>``; the paths by role."""
     if fmt == "c":
         from ..io.codegen import generate_c
+        from ..io.codegen_avoid import generate_avoid_c
 
-        return generate_c(model, folder, name)
+        return {**generate_c(model, folder, name), **generate_avoid_c(model, folder, name)}
     if fmt == "casadi":
         from ..io.functions import save_casadi
 

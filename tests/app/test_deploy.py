@@ -65,7 +65,8 @@ def test_bad_target_and_text_exit_3(tmp_path, capsys):
 
 
 @pytest.mark.parametrize("fmt,files", [("matlab", ["arm.mat"]), ("text", ["arm.txt"]),
-                                       ("yaml", ["arm.yaml"]), ("c", ["arm.c", "arm.h"]),
+                                       ("yaml", ["arm.yaml"]),
+                                       ("c", ["arm.c", "arm.h", "arm_avoid.c", "arm_avoid.h"]),
                                        ("casadi", ["arm.casadi", "arm_jac.casadi"])])
 def test_export_writes_each_format(tmp_path, fmt, files):
     model = random_certified(2, 2, seed=1, attractor=[0.5, 0.5])
