@@ -136,3 +136,23 @@ def test_fig15_multi_models_example(tmp_path):
     assert "2 routes" in lines["Multi_Models_2"]
     assert "demo starts reaching the target 7/7" in lines["Multi_Models_2"]
     assert (tmp_path / "fig15_multi_models.png").stat().st_size > 10_000
+
+
+@pytest.mark.slow
+def test_obstacles_lasa_example(tmp_path):
+    lines = run_example("obstacles_lasa.py", "Angle", tmp_path)
+    for name in ("one obstacle", "two obstacles", "moving obstacle"):
+        assert lines[name].startswith("reached the target 7/7"), lines[name]
+        gamma = float(re.search(r"smallest Gamma ([0-9.e+-]+)", lines[name]).group(1))
+        assert gamma > 1.0  # no rollout entered an obstacle
+    assert (tmp_path / "Angle_obstacles.png").stat().st_size > 10_000
+
+
+@pytest.mark.slow
+def test_obstacles_3d_example(tmp_path):
+    lines = run_example("obstacles_3d.py", tmp_path)
+    assert float(re.search(r"smallest Gamma ([0-9.e+-]+)", lines["without modulation"]).group(1)) < 1
+    after = lines["with modulation"]
+    assert after.startswith("reached the target 4/4")
+    assert float(re.search(r"smallest Gamma ([0-9.e+-]+)", after).group(1)) > 1
+    assert (tmp_path / "obstacles_3d.png").stat().st_size > 10_000

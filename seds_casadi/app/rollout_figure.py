@@ -53,7 +53,7 @@ def figure_rollouts(field, result, demos=None, extent=None, attractor=None,
         shown = paths + ([demo.positions for demo in demos.demos] if demos is not None else []) \
             + [ob.boundary(30).reshape(-1, d) for ob in obstacles]
         ext = extent if extent is not None else _extent_around(shown, targets, pair)
-        plot_streamlines(ax, _outside(field, obstacles), ext, demos=demos, rollouts=paths,
+        plot_streamlines(ax, outside_obstacles(field, obstacles), ext, demos=demos, rollouts=paths,
                          attractor=att, axes=pair, n_grid=60, density=1.0)
         _mark_targets(ax, moving, pair)
         draw_obstacles(ax, obstacles, pair)
@@ -140,8 +140,15 @@ def draw_obstacles_3d(ax, obstacles) -> None:
                           label="obstacle" if i == 0 else None)
 
 
-def _outside(field, obstacles):
-    """``field`` with NaN inside the obstacles (no streamlines drawn there)."""
+def outside_obstacles(field, obstacles):
+    """``field`` with NaN inside the obstacles (no streamlines drawn there).
+
+    Parameters
+    ----------
+    field : callable ``(n, d) -> (n, d)``
+    obstacles : sequence of Obstacle
+        Where they are at ``t = 0``.
+    """
     if not obstacles:
         return field
 
