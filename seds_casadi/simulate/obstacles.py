@@ -136,6 +136,22 @@ class Obstacle:
         with np.errstate(invalid="ignore", divide="ignore"):
             return G / np.linalg.norm(G, axis=1, keepdims=True)
 
+    def gamma_normal(self, X, t: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`gamma` (n,) and :meth:`normal` (n, d) at ``X`` (n, d) in one pass.
+
+        Parameters
+        ----------
+        X : array_like, shape (n, d)
+        t : float
+        """
+        Z = self._scaled(X, t)
+        p, a = self.power, self.safety * self.axes
+        A = np.abs(Z)
+        G = (2 * p / a) * np.sign(Z) * A ** (2 * p - 1)
+        G = G @ self.rotation.T
+        with np.errstate(invalid="ignore", divide="ignore"):
+            return np.sum(A ** (2 * p), axis=1), G / np.linalg.norm(G, axis=1, keepdims=True)
+
     def _scaled(self, X, t: float) -> np.ndarray:
         X = np.atleast_2d(np.asarray(X, dtype=float))
         return ((X - self.center_at(t)) @ self.rotation) / (self.safety * self.axes)
@@ -234,15 +250,12 @@ def weights(G: np.ndarray) -> np.ndarray:
     (inside) and ``0 / 0 = 1/2`` (two boundaries met at once); one obstacle has ``w = 1``.
     """
     delta = np.maximum(np.asarray(G, float) - 1.0, 0.0)
-    n, N = delta.shape
-    W = np.ones((n, N))
-    for k in range(N):
-        for i in range(N):
-            if i != k:
-                total = delta[:, k] + delta[:, i]
-                safe = np.where(total > 0, total, 1.0)
-                W[:, k] *= np.where(total > 0, delta[:, i] / safe, 0.5)
-    return W
+    N = delta.shape[1]
+    total = delta[:, :, None] + delta[:, None, :]  # [., k, i] = delta_k + delta_i
+    with np.errstate(invalid="ignore", divide="ignore"):
+        F = np.where(total > 0, delta[:, None, :] / np.where(total > 0, total, 1.0), 0.5)
+    F[:, np.arange(N), np.arange(N)] = 1.0
+    return np.prod(F, axis=2)
 
 
 def eigenvalues(G: np.ndarray, w: np.ndarray, reactivity: float) -> tuple[np.ndarray, np.ndarray]:
@@ -285,7 +298,8 @@ def modulate(X, V, obstacles: Sequence[Obstacle], t: float = 0.0) -> np.ndarray:
     X, V = np.atleast_2d(np.asarray(X, float)), np.atleast_2d(np.asarray(V, float))
     if not obstacles:
         return V
-    G = np.stack([ob.gamma(X, t) for ob in obstacles], axis=1)
+    frames = [ob.gamma_normal(X, t) for ob in obstacles]
+    G = np.stack([g for g, _ in frames], axis=1)
     W = weights(G)
     v_o = W @ np.stack([ob.velocity for ob in obstacles])
     U = V - v_o
@@ -293,7 +307,7 @@ def modulate(X, V, obstacles: Sequence[Obstacle], t: float = 0.0) -> np.ndarray:
         for k in reversed(range(len(obstacles))):  # M_1 M_2 .. M_N applied right to left
             ob = obstacles[k]
             lam_n, lam_t = eigenvalues(G[:, k], W[:, k], ob.reactivity)
-            nrm = ob.normal(X, t)
+            nrm = frames[k][1]
             along = np.sum(nrm * U, axis=1)
             U = lam_t[:, None] * U + ((lam_n - lam_t) * along)[:, None] * nrm
     return U + v_o
