@@ -250,12 +250,13 @@ def weights(G: np.ndarray) -> np.ndarray:
     (inside) and ``0 / 0 = 1/2`` (two boundaries met at once); one obstacle has ``w = 1``.
     """
     delta = np.maximum(np.asarray(G, float) - 1.0, 0.0)
-    N = delta.shape[1]
-    total = delta[:, :, None] + delta[:, None, :]  # [., k, i] = delta_k + delta_i
-    with np.errstate(invalid="ignore", divide="ignore"):
-        F = np.where(total > 0, delta[:, None, :] / np.where(total > 0, total, 1.0), 0.5)
-    F[:, np.arange(N), np.arange(N)] = 1.0
-    return np.prod(F, axis=2)
+    W = np.empty_like(delta)
+    for k in range(delta.shape[1]):
+        total = delta[:, k:k + 1] + delta  # (n, N): delta_k + delta_i
+        F = np.where(total > 0, delta / np.where(total > 0, total, 1.0), 0.5)
+        F[:, k] = 1.0
+        W[:, k] = np.prod(F, axis=1)
+    return W
 
 
 def eigenvalues(G: np.ndarray, w: np.ndarray, reactivity: float) -> tuple[np.ndarray, np.ndarray]:
