@@ -1,6 +1,9 @@
 """Obstacle files (io.obstacle_file): what they give, and one-line refusals naming the obstacle
 and the key."""
 
+import re
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -88,3 +91,10 @@ def test_quaternion_rules_in_3d(tmp_path):
 def test_a_missing_file_is_bad_input(tmp_path):
     with pytest.raises(ObstacleFileError, match="obstacle file"):
         load_obstacles(tmp_path / "nothing.toml", 2)
+
+
+def test_the_documented_example_loads(tmp_path):
+    doc = (Path(__file__).resolve().parents[2] / "docs" / "problem_format.md").read_text()
+    text = re.search(r"## Obstacle files.*?```toml\n(.*?)```", doc, re.S).group(1)
+    first, second = load_obstacles(write(tmp_path, text), 2)
+    assert first.moving and first.safety == 1.2 and not second.moving
