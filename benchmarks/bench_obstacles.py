@@ -92,17 +92,34 @@ def shape_rows(name: str) -> list[dict]:
             if not (_outside(start, obstacles) and _outside(demos.target[None], obstacles)):
                 rows.append({**row, "skipped": "start or target inside an obstacle"})
                 continue
-            res = rollout(modulated(model, obstacles), start, attractor=demos.target)
-            # the same Euler step without modulation, so that the lengths compare the paths
-            plain = rollout(model, start, attractor=demos.target, dt=res.dt,
-                            max_time=res.max_time)
-            rows.append({**row, "reached": bool(res.converged[0]),
-                         "plain_reached": bool(plain.converged[0]),
-                         "min_gamma": min_gamma(res.trajectories[0], obstacles),
-                         "plain_min_gamma": min_gamma(plain.trajectories[0], obstacles),
-                         "extra_length": length(res.trajectories[0])
-                         / length(plain.trajectories[0]) - 1})
+            rows.append({**row, **_case(model, start, demos.target, obstacles)})
     return rows
+
+
+def _case(model, start, target, obstacles) -> dict:
+    """One rollout with and without modulation; a rollout that enters an obstacle is run again
+    at a quarter of the step (is it the integrator?)."""
+    field = modulated(model, obstacles)
+    res = rollout(field, start, attractor=target)
+    # the same Euler step without modulation, so that the lengths compare the paths
+    plain = rollout(model, start, attractor=target, dt=res.dt, max_time=res.max_time)
+    path = res.trajectories[0]
+    out = {"reached": bool(res.converged[0]), "plain_reached": bool(plain.converged[0]),
+           "min_gamma": min_gamma(path, obstacles),
+           "end_gamma": min_gamma(path[-1:], obstacles),
+           "plain_min_gamma": min_gamma(plain.trajectories[0], obstacles),
+           "extra_length": length(path) / length(plain.trajectories[0]) - 1,
+           "intersect": _intersect(obstacles)}
+    if out["min_gamma"] < 1:
+        fine = rollout(field, start, attractor=target, dt=res.dt / 4, max_time=res.max_time)
+        out["min_gamma_quarter_step"] = min_gamma(fine.trajectories[0], obstacles)
+    return out
+
+
+def _intersect(obstacles) -> bool:
+    """Do two of ``obstacles`` overlap (a boundary point of one inside another)?"""
+    return any(np.any(b.gamma(a.boundary(400)) <= 1) for a in obstacles for b in obstacles
+               if a is not b)
 
 
 HARNESS = r"""
@@ -216,28 +233,52 @@ def run(shapes, repeats: int) -> list[dict]:
     return rows + timing_rows(repeats)
 
 
+STUCK_GAMMA = 1.01  # a rollout that ends short of the target this close to a boundary is stuck
+ENTER_TOL = 1e-9  # Gamma < 1 - this is inside; a rollout stuck on a boundary sits at 1 +- 1e-13
+
+
 def _scenario_cells(rows: list[dict], label: str) -> list:
     done = [r for r in rows if "reached" in r]
     both = [r for r in done if r["reached"] and r["plain_reached"]]
     extra = [r["extra_length"] for r in both]
     blocked = [r["extra_length"] for r in both if r["plain_min_gamma"] < 1]
+    entered = [r for r in done if r["min_gamma"] < 1 - ENTER_TOL]
+    fine = sum(r["min_gamma_quarter_step"] < 1 - ENTER_TOL for r in entered)
+    stuck = sum(not r["reached"] and r["end_gamma"] < STUCK_GAMMA for r in done)
+
+    def pct(values):
+        return f"{100 * statistics.median(values):.1f}%" if values else "-"
+
     return [label, len(done), f"{sum(r['reached'] for r in done)}/{len(done)}",
+            f"{sum(r['plain_reached'] for r in done)}/{len(done)}",
             f"{sum(r['plain_min_gamma'] < 1 for r in done)}/{len(done)}",
-            f"{min(r['min_gamma'] for r in done):.4g}",
-            f"{sum(r['min_gamma'] < 1 for r in done)}",
-            f"{100 * statistics.median(extra):.1f}%",
-            f"{100 * statistics.median(blocked):.1f}%" if blocked else "-",
-            f"{100 * max(extra):.1f}%", len(rows) - len(done)]
+            f"{min(r['min_gamma'] for r in done):.4f}", f"{len(entered)} ({fine})", stuck,
+            pct(extra), pct(blocked), f"{100 * max(extra):.1f}%" if extra else "-"]
+
+
+def _failures(cases: list[dict]) -> str:
+    """``shape: demo (scenario[, also without modulation]), ...`` per shape, ``; `` between."""
+    by_shape: dict = {}
+    for r in cases:
+        if "reached" in r and not r["reached"]:
+            also = ", also without modulation" if not r["plain_reached"] else ""
+            by_shape.setdefault(r["shape"], []).append(f"{r['demo']} ({r['scenario']}{also})")
+    return "; ".join(f"{shape}: {', '.join(items)}" for shape, items in sorted(by_shape.items()))
 
 
 def render(stored: Results) -> str:
     cases = [r for r in stored.rows if "scenario" in r]
     timing = sorted((r for r in stored.rows if "timing" in r), key=lambda r: r["timing"])
     shapes = sorted({r["shape"] for r in cases})
-    body = [_scenario_cells([r for r in cases if r["scenario"] == s], f"{s} obstacle"
-                            + ("s" if s == "two" else "")) for s in ("one", "two")]
-    failed = sorted({f"{r['shape']} #{r['demo']} ({r['scenario']})" for r in cases
-                     if "reached" in r and not r["reached"]})
+    groups = [("one obstacle", [r for r in cases if r["scenario"] == "one"]),
+              ("two obstacles, apart", [r for r in cases if r["scenario"] == "two"
+                                        and not r.get("intersect", False)]),
+              ("two obstacles, overlapping", [r for r in cases if r["scenario"] == "two"
+                                              and r.get("intersect", False)])]
+    body = [_scenario_cells(rows, label) for label, rows in groups
+            if any("reached" in r for r in rows)]
+    skipped = sum("reached" not in r for r in cases)
+    failed = _failures(cases)
     t_rows = [[r["timing"], f"{r['python_single_us']:.1f}", f"{r['python_batched_us']:.3f}",
                f"{r['c_us']:.3f}" if "c_us" in r else "no C compiler"] for r in timing]
     repeats = timing[0]["repeats"] if timing else 0
@@ -249,14 +290,30 @@ def render(stored: Results) -> str:
            "demo's arc length; two obstacles (a rotated ellipse at a third, a rounded square, "
            "power 2, at two thirds). Safety 1, reactivity 1, explicit Euler with automatic "
            "settings. *Blocked without modulation*: the same rollout without modulation (same "
-           "Euler step) enters an obstacle. Extra path length against that unmodulated rollout, "
-           "over the rollouts that reach the target both ways, all of them and the blocked ones "
-           "only (negative: the detour cut a corner).", "",
-           table(["scenario", "rollouts", "reach the target", "blocked without modulation",
-                  "smallest Gamma", "entered (Gamma < 1)", "extra length, median",
-                  "extra length, median when blocked", "extra length, max",
-                  "skipped (start or target inside)"], body), ""]
-    out.append("Rollouts that did not reach the target: " + (", ".join(failed) or "none") + ".")
+           "Euler step) enters an obstacle. *Entered*: the modulated rollout's smallest Gamma "
+           f"is below 1 - {ENTER_TOL:g} (in brackets: still so when run again at a quarter of "
+           "the step). "
+           f"*Stuck*: it ends short of the target with Gamma < {STUCK_GAMMA:g}, on a boundary. "
+           "Extra path length against the unmodulated rollout, over the rollouts that reach the "
+           "target both ways, all of them and the blocked ones only (negative: the modulated "
+           "path is shorter). The two obstacles overlap where a demo is short or turns tightly; "
+           "the weights assume they do not, so those cases are a row of their own. "
+           f"{skipped} cases were skipped because the start or the target was inside an "
+           "obstacle.", "",
+           table(["scenario", "rollouts", "reach the target", "reach it without modulation",
+                  "blocked without modulation", "smallest Gamma",
+                  "entered (at a quarter step)", "stuck on a boundary", "extra length, median",
+                  "extra length, median when blocked", "extra length, max"], body), ""]
+    out.append("A rollout stuck on a boundary is the trap of docs/theory.md section 9: the "
+               "field points straight into the boundary and contracts onto its streamline faster "
+               "than it moves, relative to the boundary's curvature there, so the point where "
+               "the modulated velocity vanishes attracts instead of being a saddle; flat faces "
+               "(the long side of the ellipse, the rounded square) meet that condition most "
+               "easily.")
+    out.append("")
+    out.append("Rollouts that did not reach the target, by shape (demo numbers from 0; "
+               "*also without modulation*: the quick model's own rollout from that start does not "
+               "reach it either): " + (failed or "none") + ".")
     out += ["", "Time per query of the modulated field at K = 6, d = 2 "
             "(`model.zoo.random_certified(6, 2, seed=0)`, query points uniform in [-10, 10]^2, "
             "obstacles random in that square); 0 obstacles is the plain field through the same "

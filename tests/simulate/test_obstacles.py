@@ -152,3 +152,24 @@ def test_bad_obstacles_are_refused(kwargs, message):
 def test_dimensions_must_agree():
     with pytest.raises(InputError, match="expected the field's dimension 2"):
         modulated(random_certified(2, 2, seed=1), [Obstacle([0, 0, 0], [1, 1, 1])])
+
+
+def _linear(rates):
+    """``f(x) = -diag(rates) x``: the target at the origin, lateral contraction ``rates[1]``."""
+    return lambda X: -np.asarray(X, float) * np.asarray(rates, float)
+
+
+def test_a_boundary_point_facing_the_flow_is_a_saddle_or_a_trap():
+    """docs/theory.md 9: where f points into the boundary the modulated field stops. If f
+    spreads around the obstacle there (lateral rate * radius < speed) the point is a saddle and
+    a start off the axis slides past; if f contracts onto its streamline faster, the point
+    attracts and the rollout stops on the obstacle."""
+    ob = Obstacle([3.0, 0.0], [1.0, 1.0])  # the front point (4, 0) meets the flow at speed 4
+    for rate, reaches in ((0.5, True), (10.0, False)):
+        res = rollout(modulated(_linear([1.0, rate]), [ob]), [[6.0, 0.3]], attractor=[0.0, 0.0],
+                      dt=0.01, max_time=15.0)
+        assert bool(res.converged[0]) is reaches, rate
+        end = res.trajectories[0][-1]
+        if not reaches:
+            assert ob.gamma(end)[0] == pytest.approx(1.0, abs=1e-6)  # stopped on the boundary
+            np.testing.assert_allclose(end, [4.0, 0.0], atol=1e-6)  # at the front point
