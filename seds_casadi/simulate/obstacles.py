@@ -42,8 +42,12 @@ def rotation_quaternion(q) -> np.ndarray:
 
 
 def _vector(name: str, value, d: int | None) -> np.ndarray:
-    v = np.atleast_1d(np.asarray(value, dtype=float))
-    if v.ndim != 1 or (d is not None and v.size != d) or not np.all(np.isfinite(v)):
+    try:
+        v = np.atleast_1d(np.asarray(value, dtype=float))
+    except (TypeError, ValueError):
+        v = np.full((0, 0), np.nan)  # refused below
+    if v.ndim != 1 or v.size == 0 or (d is not None and v.size != d) or \
+            not np.all(np.isfinite(v)):
         want = f"{d} finite numbers" if d is not None else "a vector of finite numbers"
         raise InputError(f"Obstacle {name}: expected {want}, got {value!r}")
     return v
@@ -85,7 +89,9 @@ class Obstacle:
         self.rotation = _rotation(d, angle, quaternion, rotation)
         self.power = _powers(power, d)
         for name, value, low in (("safety", safety, 1.0), ("reactivity", reactivity, 0.0)):
-            if not (np.isfinite(value) and (value >= low if name == "safety" else value > low)):
+            real = isinstance(value, (int, float, np.integer, np.floating)) and \
+                not isinstance(value, bool) and np.isfinite(value)
+            if not (real and (value >= low if name == "safety" else value > low)):
                 relation = ">= 1" if name == "safety" else "> 0"
                 raise InputError(f"Obstacle {name}: expected a number {relation}, got {value!r}")
         self.safety, self.reactivity = float(safety), float(reactivity)

@@ -136,6 +136,9 @@ def test_starts_inside_and_moving_targets_are_refused():
     ({"center": [0, 0], "axes": [1, 0]}, "axes: expected 2 numbers > 0"),
     ({"center": [0, 0], "axes": [1]}, "axes: expected 2 finite numbers"),
     ({"center": [0, 0], "axes": [1, 1], "safety": 0.9}, "safety: expected a number >= 1"),
+    ({"center": [0, 0], "axes": [1, 1], "safety": "big"}, "safety: expected a number >= 1"),
+    ({"center": "here", "axes": [1, 1]}, "center: expected a vector of finite numbers"),
+    ({"center": [], "axes": []}, "center: expected a vector of finite numbers"),
     ({"center": [0, 0], "axes": [1, 1], "reactivity": 0}, "reactivity: expected a number > 0"),
     ({"center": [0, 0], "axes": [1, 1], "power": 1.5}, "power: expected an integer >= 1"),
     ({"center": [0, 0, 0], "axes": [1, 1, 1], "angle": 0.3}, "angle: expected a finite number "
