@@ -156,9 +156,9 @@ int NAME_velocity_avoid(const double *x, const double *obstacles, int n, double 
     const double *nk = nrm + k * D_;
     double rho = obstacles[k * S_ + 3 * D_ + D_ * D_ + 1];
     double sk = w[k] / pow(fabs(gam[k]), 1.0 / rho), along = 0.0;
-    double lam_n = 1.0 - sk, lam_t = 1.0 + sk;
+    /* lambda_t u + (lambda_n - lambda_t) (n.u) n with lambda_n = 1 - sk, lambda_t = 1 + sk */
     for (i = 0; i < D_; i++) along += nk[i] * u[i];
-    for (i = 0; i < D_; i++) u[i] = lam_t * u[i] + ((lam_n - lam_t) * along) * nk[i];
+    for (i = 0; i < D_; i++) u[i] = (1.0 + sk) * u[i] - (2.0 * sk * along) * nk[i];
   }
   for (i = 0; i < D_; i++) xdot[i] = u[i] + vo[i];
   return 0;

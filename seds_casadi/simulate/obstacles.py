@@ -256,6 +256,8 @@ def weights(G: np.ndarray) -> np.ndarray:
     (inside) and ``0 / 0 = 1/2`` (two boundaries met at once); one obstacle has ``w = 1``.
     """
     delta = np.maximum(np.asarray(G, float) - 1.0, 0.0)
+    if delta.shape[1] == 1:
+        return np.ones_like(delta)
     W = np.empty_like(delta)
     for k in range(delta.shape[1]):
         total = delta[:, k:k + 1] + delta  # (n, N): delta_k + delta_i
@@ -310,13 +312,13 @@ def modulate(X, V, obstacles: Sequence[Obstacle], t: float = 0.0) -> np.ndarray:
     W = weights(G)
     v_o = W @ np.stack([ob.velocity for ob in obstacles])
     U = V - v_o
-    with np.errstate(invalid="ignore"):
+    with np.errstate(invalid="ignore", divide="ignore"):
         for k in reversed(range(len(obstacles))):  # M_1 M_2 .. M_N applied right to left
-            ob = obstacles[k]
-            lam_n, lam_t = eigenvalues(G[:, k], W[:, k], ob.reactivity)
+            s = W[:, k] / np.abs(G[:, k]) ** (1.0 / obstacles[k].reactivity)  # eigenvalues()
             nrm = frames[k][1]
             along = np.sum(nrm * U, axis=1)
-            U = lam_t[:, None] * U + ((lam_n - lam_t) * along)[:, None] * nrm
+            # lambda_t U + (lambda_n - lambda_t) (n.U) n, lambda = 1 -/+ s
+            U = (1.0 + s)[:, None] * U - (2.0 * s * along)[:, None] * nrm
     return U + v_o
 
 
