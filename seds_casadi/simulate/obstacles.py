@@ -267,13 +267,6 @@ def weights(G: np.ndarray) -> np.ndarray:
     return W
 
 
-def eigenvalues(G: np.ndarray, w: np.ndarray, reactivity: float) -> tuple[np.ndarray, np.ndarray]:
-    """``lambda_n = 1 - w / G^(1/rho)`` and ``lambda_t = 1 + w / G^(1/rho)``, each shape (n,)."""
-    with np.errstate(divide="ignore", invalid="ignore"):
-        s = w / np.abs(G) ** (1.0 / reactivity)
-    return 1.0 - s, 1.0 + s
-
-
 def tangent_basis(n: np.ndarray) -> np.ndarray:
     """The paper's tangents of a normal ``n`` (d,): columns ``e_i`` (d, d - 1), ``e_i[0] = -n[i]``,
     ``e_i[i] = n[0]``, each orthogonal to ``n`` (a basis when ``n[0] != 0``)."""
@@ -314,7 +307,7 @@ def modulate(X, V, obstacles: Sequence[Obstacle], t: float = 0.0) -> np.ndarray:
     U = V - v_o
     with np.errstate(invalid="ignore", divide="ignore"):
         for k in reversed(range(len(obstacles))):  # M_1 M_2 .. M_N applied right to left
-            s = W[:, k] / np.abs(G[:, k]) ** (1.0 / obstacles[k].reactivity)  # eigenvalues()
+            s = W[:, k] / np.abs(G[:, k]) ** (1.0 / obstacles[k].reactivity)
             nrm = frames[k][1]
             along = np.sum(nrm * U, axis=1)
             # lambda_t U + (lambda_n - lambda_t) (n.U) n, lambda = 1 -/+ s
