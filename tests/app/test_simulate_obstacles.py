@@ -3,10 +3,12 @@ Gamma and whether it reached the target, and the refusals (exit 3, one line, not
 
 import json
 
+import numpy as np
 import pytest
 
 from seds_casadi.app.cli import main
 from seds_casadi.model.zoo import random_certified
+from seds_casadi.simulate.obstacles import Obstacle, min_gamma
 
 OBSTACLE = """[[obstacle]]
 center = [2.0, 0.3]
@@ -61,3 +63,19 @@ def test_simulate_with_obstacles_bad_input(files, capsys, args, text, message):
     err = capsys.readouterr().err
     assert message in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
     assert not (files / "sim").exists()
+
+
+def test_simulate_with_a_moving_obstacle(files):
+    (files / "obstacles.toml").write_text("[[obstacle]]\ncenter = [2.0, 3.0]\naxes = [0.6, 0.6]\n"
+                                          "velocity = [0.0, -1.5]\n")
+    assert main(["--quiet", "simulate", "m.json", "--start", "4", "0.5", "--obstacles",
+                 "obstacles.toml", "--out", "sim"]) == 0
+    record = json.loads((files / "sim" / "simulate.json").read_text())
+    assert record["obstacles"][0]["velocity"] == [0.0, -1.5]
+    (row,) = record["rollouts"]
+    assert row["reached_target"] and row["min_gamma"] > 1
+    data = np.loadtxt(files / "sim" / "rollouts.csv", delimiter=",", skiprows=1)
+    t, path = data[:, 1], data[:, 2:4]
+    moving = Obstacle([2.0, 3.0], [0.6, 0.6], velocity=[0.0, -1.5])
+    assert row["min_gamma"] == pytest.approx(min_gamma(path, [moving], t), rel=1e-12)
+    assert row["min_gamma"] != pytest.approx(min_gamma(path, [Obstacle([2.0, 3.0], [0.6, 0.6])]))
