@@ -307,9 +307,11 @@ def render(stored: Results) -> str:
     out.append("A rollout stuck on a boundary is the trap of docs/theory.md section 9: the "
                "field points straight into the boundary and contracts onto its streamline faster "
                "than it moves, relative to the boundary's curvature there, so the point where "
-               "the modulated velocity vanishes attracts instead of being a saddle; flat faces "
-               "(the long side of the ellipse, the rounded square) meet that condition most "
-               "easily.")
+               "the modulated velocity vanishes attracts instead of being a saddle. The flatter the "
+               "face, the less contraction that takes: the ellipse's long side and the rounded "
+               "square are flatter than the circle. One case was checked by hand (Sine, demo 1, "
+               "two obstacles): it stops on the ellipse, its velocity exactly against the "
+               "normal, and the field's tangential flow on both sides points back to the point.")
     out.append("")
     out.append("Rollouts that did not reach the target, by shape (demo numbers from 0; "
                "*also without modulation*: the quick model's own rollout from that start does not "
