@@ -56,6 +56,8 @@ def _is_module(name: str) -> bool:
 
 
 MODULES = {module_name(p): p for p in sorted(PACKAGE.rglob("*.py"))}
+ENTRANCES = {"seds_casadi", "seds_casadi.__main__"}
+"""The public face and ``python -m seds_casadi``: above every package, outside the map."""
 GRAPH = {m: {t for t in imports_of(p) if t in MODULES} for m, p in MODULES.items()}
 
 
@@ -65,11 +67,11 @@ def package_of(module: str) -> str | None:
 
 
 def test_every_module_is_in_a_package_of_the_map():
-    loose = [m for m in MODULES if m != "seds_casadi" and package_of(m) not in MAY_IMPORT]
+    loose = [m for m in MODULES if m not in ENTRANCES and package_of(m) not in MAY_IMPORT]
     assert not loose, f"modules outside the packages of the map: {loose}"
 
 
-@pytest.mark.parametrize("module", sorted(m for m in MODULES if m != "seds_casadi"))
+@pytest.mark.parametrize("module", sorted(m for m in MODULES if m not in ENTRANCES))
 def test_imports_go_down_the_map(module):
     here = package_of(module)
     upward = sorted(t for t in GRAPH[module]

@@ -26,6 +26,7 @@ from pathlib import Path
 
 from ..core.checks import check_positive_int
 from ..core.exceptions import InputError
+from ..core.extras import require
 from ..core.fileio import jsonable, write_json_atomic, write_text_atomic
 from ..core.log import quiet
 from ..core.versions import library_versions
@@ -219,7 +220,8 @@ def run_batch(problem_files, out, *, jobs: int | None = None, scheduler: str | N
         Local worker processes (default: one per core, at most one per problem file); more than
         the cores is reduced to the cores.  Ignored with ``scheduler``.
     scheduler : str, optional
-        Address of a ``dask.distributed`` scheduler (e.g. ``tcp://host:8786``).
+        Address of a ``dask.distributed`` scheduler (e.g. ``tcp://host:8786``); needs the
+        ``dask`` extra (``pip install 'seds_casadi[dask]'``).
     force : bool
         Replace an existing batch folder.
     log : callable
@@ -233,6 +235,8 @@ def run_batch(problem_files, out, *, jobs: int | None = None, scheduler: str | N
     problem_files = [os.path.abspath(p) for p in problem_files]  # workers may run in another folder
     if not problem_files:
         raise InputError("Expected at least one problem file, got none")
+    if scheduler:
+        require("dask")  # before the batch folder is made: nothing written without it
     cores = available_cores()
     if jobs is not None:
         jobs = check_positive_int("--jobs", jobs)

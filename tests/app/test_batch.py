@@ -113,3 +113,16 @@ def test_batch_reruns_lasa_shapes_from_the_shipped_problem_files(tmp_path):
     assert main(["batch", *problems, "--out", str(tmp_path / "lasa"), "--jobs", "2"]) == 0
     rows = _check_batch_folder(tmp_path / "lasa", {"Angle": 0, "Sine": 0})
     assert all(r["verdict"] == "certified" for r in rows)
+
+
+def test_scheduler_without_the_dask_extra_is_one_line_and_writes_nothing(tmp_path, monkeypatch, capsys):
+    import sys
+
+    monkeypatch.setitem(sys.modules, "distributed", None)  # as if the dask extra were not installed
+    problem = write(tmp_path, GOOD, "sine.toml")
+    code = main(["batch", str(problem), "--out", str(tmp_path / "out"), "--scheduler", "tcp://127.0.0.1:1"])
+    assert code == 3
+    assert capsys.readouterr().err.strip().splitlines() == [
+        "seds-casadi: error: batch --scheduler (a Dask cluster) needs the optional dependency "
+        "'distributed': pip install 'seds_casadi[dask]'"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["sine.toml"]
