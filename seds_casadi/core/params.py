@@ -218,6 +218,26 @@ class Vector(Constraint):
 
 
 @dataclass(frozen=True)
+class Subset(Constraint):
+    """A non-empty list of distinct values, each one of ``values`` (axes to read).
+
+    Parameters
+    ----------
+    values : tuple of str
+    """
+
+    values: tuple
+
+    @property
+    def expected(self) -> str:
+        return f"a non-empty list of distinct values from {', '.join(map(repr, self.values))}"
+
+    def accepts(self, value) -> bool:
+        return (isinstance(value, (list, tuple)) and len(value) > 0 and len(set(value)) == len(value)
+                and all(isinstance(x, str) and x in self.values for x in value))
+
+
+@dataclass(frozen=True)
 class SquareMatrix(Constraint):
     """A non-empty square matrix of finite numbers (nested lists or an array)."""
 

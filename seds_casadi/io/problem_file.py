@@ -24,6 +24,7 @@ from ..core.params import (
     OddInteger,
     Options,
     Real,
+    Subset,
     Text,
     Vector,
     accepts,
@@ -33,11 +34,13 @@ from ..data.demos import Demos
 from ..data.files import load_csv, load_npz
 from ..data.lasa import load_lasa
 from ..data.preprocess import VELOCITY_METHODS, preprocess
+from ..data.rosbag import AXES, load_rosbag
 from ..fit.config import CONSTRAINTS, FIT_OBJECTIVES, RECOMMENDED, SEED_MAX, FitConfig, seeds_in_range
 from ..model.gmm import GMM
 
 OBJECTIVE_KINDS = ("em", *FIT_OBJECTIVES)
-DATA_SOURCES = ("lasa", "npz", "csv")
+DATA_SOURCES = ("lasa", "npz", "csv", "rosbag")
+ROSBAG_KEYS = ("topic", "axes", "split_gap")
 
 
 @dataclass(frozen=True)
@@ -64,6 +67,9 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "target": Key(Vector()),
         "name": Key(Text()),
         "order": Key(CONSTRAINTS["order"], 1),
+        "topic": Key(Text()),
+        "axes": Key(Subset(AXES)),
+        "split_gap": Key(Real(0, strict=True)),
     },
     "data.preprocess": {
         "velocity": Key(Options(VELOCITY_METHODS)),
@@ -252,13 +258,21 @@ def _check_passthrough(path: Path, section: str, given: dict) -> dict:
 def _check_data_source(spec: ProblemSpec) -> None:
     path, data = spec.path, spec["data"]
     if data["source"] is None:
-        raise ProblemFileError(f"{path}: [data] source: expected 'lasa', 'npz' or 'csv', got nothing")
+        raise ProblemFileError(f"{path}: [data] source: expected one of "
+                               f"{', '.join(map(repr, DATA_SOURCES))}, got nothing")
     if data["source"] == "lasa" and not data["shape"]:
         raise ProblemFileError(f"{path}: [data] shape: expected a LASA shape name for source 'lasa'")
-    if data["source"] in ("npz", "csv") and not data["path"]:
+    if data["source"] != "lasa" and not data["path"]:
         raise ProblemFileError(
             f"{path}: [data] path: expected a file path for source {data['source']!r}"
         )
+    if data["source"] == "rosbag" and not data["topic"]:
+        raise ProblemFileError(f"{path}: [data] topic: expected the topic of the positions for "
+                               "source 'rosbag', got nothing")
+    given = [k for k in ROSBAG_KEYS if data[k] is not None]
+    if data["source"] != "rosbag" and given:
+        raise ProblemFileError(f"{path}: [data] {given[0]}: expected only with source = 'rosbag', "
+                               f"got source = {data['source']!r}")
 
 
 def _check_solver_sections(spec: ProblemSpec) -> None:
@@ -363,6 +377,9 @@ def load_problem_data(spec: ProblemSpec) -> Demos:
     try:
         if d["source"] == "lasa":
             demos = load_lasa(d["shape"])
+        elif d["source"] == "rosbag":
+            demos = load_rosbag((spec.path.parent / d["path"]).resolve(), d["topic"], d["axes"] or AXES,
+                                d["split_gap"], target=d["target"])
         else:
             file = (spec.path.parent / d["path"]).resolve()
             loader = load_npz if d["source"] == "npz" else load_csv

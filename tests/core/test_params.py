@@ -13,6 +13,7 @@ from seds_casadi.core.params import (
     Options,
     Real,
     SquareMatrix,
+    Subset,
     Table,
     Text,
     Vector,
@@ -36,6 +37,7 @@ CASES = [
     (Table(), [{}, {"a": 1}], [[("a", 1)], None]),
     (Nothing(), [None], [0, ""]),
     (Vector(), [[1.0, 2], (0,)], [[], [1, "a"], [True], [float("nan")]]),
+    (Subset(("x", "y", "z")), [["x"], ["z", "x"], ("x", "y", "z")], [[], ["x", "x"], ["w"], "xy", [1]]),
     (SquareMatrix(), [[[1.0]], [[1, 0], [0, 2]], np.eye(3)], [[[1, 0]], [], "ab", [[True, 0], [0, 1]],
                                                            [[float("inf")]]]),
 ]
