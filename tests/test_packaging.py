@@ -80,3 +80,46 @@ def test_licence_and_typing_marker_ship():
     package_data = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["package-data"]
     assert "py.typed" in package_data["seds_casadi"]
     assert "Typing :: Typed" in PYPROJECT["classifiers"]
+
+
+def _documented() -> list[str]:
+    """The objects the API reference renders (``::: ident`` lines of docs/api/*.md)."""
+    import re
+
+    pages = sorted((ROOT / "docs" / "api").glob("*.md"))
+    return [m.group(1) for page in pages for m in re.finditer(r"^::: *([\w.]+)", page.read_text(), re.M)]
+
+
+def _unannotated(function) -> list[str]:
+    import inspect
+
+    sig = inspect.signature(function)
+    missing = [name for name, p in sig.parameters.items() if name not in ("self", "cls")
+               and p.kind not in (p.VAR_POSITIONAL, p.VAR_KEYWORD) and p.annotation is p.empty]
+    if sig.return_annotation is sig.empty and function.__name__ != "__init__":
+        missing.append("return")
+    return missing
+
+
+def _functions(ident: str) -> list:
+    """``(name, function)`` of a documented object: itself, or a class's public methods."""
+    import importlib
+    import inspect
+
+    module, _, name = ident.rpartition(".")
+    obj = getattr(importlib.import_module(module), name)
+    if inspect.ismodule(obj):  # the exceptions page: classes without signatures of their own
+        return []
+    if not inspect.isclass(obj):
+        return [(ident, obj)]
+    methods = [(n, getattr(m, "__func__", m)) for n, m in vars(obj).items()]
+    return [(f"{ident}.{n}", m) for n, m in methods
+            if inspect.isfunction(m) and (not n.startswith("_") or n == "__init__")]
+
+
+def test_the_documented_api_has_type_hints():
+    documented = _documented()
+    assert len(documented) > 30
+    gaps = {where: _unannotated(f) for ident in documented for where, f in _functions(ident)
+            if _unannotated(f)}
+    assert not gaps, f"public API without type hints: {gaps}"

@@ -13,6 +13,7 @@ import numpy as np
 
 from ..core.checks import as_array
 from ..core.exceptions import DataWarning, InputError
+from ..core.types import ArrayLike
 
 ENDPOINT_SPREAD_REL = 0.05
 """Warn when a demo ends farther than this fraction of the data extent from the target."""
@@ -52,8 +53,8 @@ class Demo:
             object.__setattr__(self, name, value)
 
     @classmethod
-    def from_positions(cls, positions, times=None, dt: float = 1.0, smooth_window: int | None = None,
-                       smooth_order: int = 3) -> Demo:
+    def from_positions(cls, positions: ArrayLike, times: ArrayLike | None = None, dt: float = 1.0,
+                       smooth_window: int | None = None, smooth_order: int = 3) -> Demo:
         """Demo whose velocities are finite differences of the positions.
 
         Parameters
@@ -131,7 +132,8 @@ class Demos:
         object.__setattr__(self, "target", target)
 
     @classmethod
-    def from_positions(cls, positions_list, target=None, name="demos", **kwargs) -> Demos:
+    def from_positions(cls, positions_list: list, target: ArrayLike | None = None, name: str = "demos",
+                       **kwargs) -> Demos:
         """Demos from position arrays alone; see :meth:`Demo.from_positions` for ``kwargs``."""
         demos = [Demo.from_positions(p, **kwargs) for p in positions_list]
         return cls(tuple(demos), resolve_target(target, demos), name)
@@ -180,7 +182,7 @@ class Demos:
                       for dm in self.demos)
         return Demos(demos, self.target * length, self.name, dict(self.meta))
 
-    def select(self, indices) -> Demos:
+    def select(self, indices: list[int]) -> Demos:
         """The demos at ``indices`` (for train / test splits)."""
         try:
             chosen = tuple(self.demos[i] for i in indices)

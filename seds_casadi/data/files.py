@@ -24,6 +24,7 @@ import numpy as np
 from ..core.checks import as_array
 from ..core.exceptions import InputError
 from ..core.fileio import read_utf8
+from ..core.types import ArrayLike, PathLike
 from .demos import Demo, Demos, resolve_target, warn_far_endpoints
 
 NPZ_ALIASES = {"attractor": "target", "goal": "target", "xi_star": "target"}
@@ -105,7 +106,7 @@ def _check_npz_keys(keys: set, count: int, path: Path) -> None:
     )
 
 
-def load_npz(path, target=None) -> Demos:
+def load_npz(path: PathLike, target: ArrayLike | None = None) -> Demos:
     """Load demos from an ``.npz`` file (layout in the module docstring).
 
     Parameters
@@ -220,7 +221,7 @@ def _is_float(text: str) -> bool:
     return True
 
 
-def load_csv(path, target=None) -> Demos:
+def load_csv(path: PathLike, target: ArrayLike | None = None) -> Demos:
     """Load demos from a ``.csv`` file (layout in the module docstring).
 
     Parameters

@@ -26,6 +26,16 @@ def protocol_p1(demos: Demos) -> Demos:
 
     The steps are spelled out here, not taken from :func:`preprocess`'s defaults, so that a
     change of those defaults cannot move the benchmark figures.
+
+    Parameters
+    ----------
+    demos : Demos
+        A LASA shape as :func:`load_lasa` returns it.
+
+    Returns
+    -------
+    Demos
+        The same demos, subsampled and trimmed.
     """
     out = preprocess(demos, velocity=None, subsample=LASA_P1_SUBSAMPLE)
     return preprocess(out, velocity=None, trim_speed=LASA_P1_TRIM_SPEED)
@@ -63,6 +73,16 @@ def lasa_names() -> list[str]:
 
 def load_lasa(name: str) -> Demos:
     """Load one LASA handwriting shape: 7 demos x 1000 samples, positions in mm, target at 0.
+
+    Parameters
+    ----------
+    name : str
+        The shape, e.g. ``"Angle"`` (:func:`lasa_names` lists the 30).
+
+    Returns
+    -------
+    Demos
+        Positions, velocities and times as the data set gives them (``meta["dt"]`` its step).
 
     Raises
     ------

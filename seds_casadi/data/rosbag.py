@@ -18,6 +18,7 @@ import numpy as np
 
 from ..core.exceptions import InputError
 from ..core.extras import require
+from ..core.types import ArrayLike, PathLike
 from .demos import Demo, Demos, resolve_target, warn_far_endpoints
 
 POSITION_FIELDS = {
@@ -38,7 +39,7 @@ def is_bag(path: Path) -> bool:
     return (path.is_file() and path.suffix == ROS1_SUFFIX) or (path / ROS2_METADATA).is_file()
 
 
-def bag_paths(path) -> list[Path]:
+def bag_paths(path: PathLike) -> list[Path]:
     """The bags ``path`` names: itself if it is a bag, else the bags in it, sorted by name.
 
     Raises
@@ -189,7 +190,8 @@ def bag_demos(stamps: np.ndarray, positions: np.ndarray, columns: list[int], spl
     return demos
 
 
-def load_rosbag(path, topic: str, axes=AXES, split_gap: float | None = None, target=None) -> Demos:
+def load_rosbag(path: PathLike, topic: str, axes: list[str] | tuple[str, ...] = AXES,
+                split_gap: float | None = None, target: ArrayLike | None = None) -> Demos:
     """Load demos from a ROS bag or a folder of bags (layout in the module docstring).
 
     Parameters

@@ -15,6 +15,7 @@ import numpy as np
 from ..core.exceptions import InputError, NotCertifiedError, NotFittedError
 from ..core.log import progress, quiet
 from ..core.params import Boolean, Integer, IntegerRange, Options, validate
+from ..core.types import ArrayLike
 from ..data.demos import Demos, check_samples, origin_attractor
 from ..data.states import state_inputs
 from ..nlp.settings import RATE_BOUND
@@ -105,10 +106,10 @@ class SEDS:
     n_components_ : int
     """
 
-    def __init__(self, n_components=RECOMMENDED["n_components"],
-                 objective: str = RECOMMENDED["objective"], *, k_range=(1, 10),
+    def __init__(self, n_components: int | str = RECOMMENDED["n_components"],
+                 objective: str = RECOMMENDED["objective"], *, k_range: tuple[int, int] = (1, 10),
                  n_starts: int = 1, margin: float | None = None, encoding: str = "auto",
-                 lyapunov=RECOMMENDED["lyapunov"], lyapunov_solve: str = "joint",
+                 lyapunov: str | ArrayLike = RECOMMENDED["lyapunov"], lyapunov_solve: str = "joint",
                  solver: str = "ipopt", solver_options: dict | None = None, random_state: int = 0,
                  reg_covar: float = DEFAULT_REG_COVAR, require_certified: bool = True,
                  verbose: bool = False, n_jobs: int = 1, warm_start: bool = False,
@@ -188,7 +189,8 @@ class SEDS:
             n_jobs=self.n_jobs, order=self.order, control_period=self.control_period,
             select="bic" if self.n_components == "bic" else self.select, rate_bound=self.rate_bound)
 
-    def fit(self, X, Xd=None, attractor=None) -> SEDS:
+    def fit(self, X: Demos | ArrayLike, Xd: ArrayLike | None = None,
+            attractor: ArrayLike | None = None) -> SEDS:
         """Learn the model.
 
         Parameters
@@ -223,7 +225,7 @@ class SEDS:
             outcome.result.model, meta=dict(outcome.result.model.meta, verification=report.statement))
         return self
 
-    def predict(self, X) -> np.ndarray:
+    def predict(self, X: ArrayLike) -> np.ndarray:
         """Velocity ``f(xi)`` of the learned model.
 
         Parameters

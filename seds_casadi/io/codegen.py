@@ -18,11 +18,13 @@ import re
 import shutil
 import subprocess
 import tempfile
+from collections.abc import Sequence
 from pathlib import Path
 
 import casadi as ca
 
 from ..core.fileio import write_text_atomic
+from ..core.types import PathLike
 from ..model.gmm import GMM
 from .functions import check_name, jacobian_function, velocity_function
 
@@ -78,7 +80,7 @@ int {name}_jacobian(const double *x, double *jac);
 """
 
 
-def generate_c(model: GMM, folder, name: str = "seds") -> dict[str, Path]:
+def generate_c(model: GMM, folder: PathLike, name: str = "seds") -> dict[str, Path]:
     """Write ``NAME.c`` and ``NAME.h`` for ``model`` into ``folder``.
 
     Parameters
@@ -140,7 +142,8 @@ def c_compiler() -> str | None:
     return None
 
 
-def compile_c(sources, output, flags=("-O2",), compiler: str | None = None) -> Path:
+def compile_c(sources: Sequence[PathLike], output: PathLike, flags: Sequence[str] = ("-O2",),
+              compiler: str | None = None) -> Path:
     """Compile C ``sources`` into ``output`` (add ``-shared -fPIC`` for a library).
 
     Parameters

@@ -15,6 +15,7 @@ from pathlib import Path
 import casadi as ca
 
 from ..core.exceptions import InputError
+from ..core.types import PathLike
 from ..model.gmm import GMM
 from ..nlp.gmr import gmr_expression
 
@@ -76,7 +77,7 @@ def jacobian_function(model: GMM, name: str = "seds_jac") -> ca.Function:
     return ca.Function(check_name(name), [x], [ca.densify(ca.jacobian(f, x))], ["x"], ["J"])
 
 
-def save_casadi(model: GMM, folder, name: str = "seds") -> dict[str, Path]:
+def save_casadi(model: GMM, folder: PathLike, name: str = "seds") -> dict[str, Path]:
     """Write ``NAME.casadi`` (velocity) and ``NAME_jac.casadi`` (Jacobian) into ``folder``.
 
     Each file holds one Function in CasADi's serialisation; nothing else of the model (the
@@ -111,7 +112,7 @@ def save_casadi(model: GMM, folder, name: str = "seds") -> dict[str, Path]:
     return paths
 
 
-def load_casadi(path) -> ca.Function:
+def load_casadi(path: PathLike) -> ca.Function:
     """Load a Function written by :func:`save_casadi` (or any ``Function.save`` file)."""
     path = Path(path)
     if not path.is_file():

@@ -22,6 +22,7 @@ import numpy as np
 
 from ..core.exceptions import InputError
 from ..core.fileio import jsonable, write_text_atomic
+from ..core.types import ArrayLike, PathLike
 from ..model.gmm import GMM, SYMMETRY_TOL
 from ..model.joint import is_positive_definite, joint_covariance, velocity_epsilon
 
@@ -139,7 +140,7 @@ def to_library_arrays(model: GMM) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 # ------------------------------------------------------------------------------ .mat
-def read_mat(path, target=None) -> GMM:
+def read_mat(path: PathLike, target: ArrayLike | None = None) -> GMM:
     """Import a .mat file holding ``Priors``, ``Mu`` and ``Sigma`` (other variables ignored).
 
     Parameters
@@ -173,7 +174,7 @@ def read_mat(path, target=None) -> GMM:
                                {"ignored_variables": ignored} if ignored else None)
 
 
-def write_mat(model: GMM, path) -> Path:
+def write_mat(model: GMM, path: PathLike) -> Path:
     """Write ``Priors``, ``Mu``, ``Sigma`` (attractor frame) plus the attractor and ``P``."""
     import scipy.io
 
@@ -187,7 +188,7 @@ def write_mat(model: GMM, path) -> Path:
 
 
 # ----------------------------------------------------------------------- plain text
-def read_text(path, target=None) -> GMM:
+def read_text(path: PathLike, target: ArrayLike | None = None) -> GMM:
     """Import the library's plain-text export: ``2d``, ``K``, then Priors, Mu, Sigma.
 
     Parameters
@@ -222,7 +223,7 @@ def read_text(path, target=None) -> GMM:
     return from_library_arrays(priors, mu, sigma, str(path), target)
 
 
-def write_text(model: GMM, path) -> Path:
+def write_text(model: GMM, path: PathLike) -> Path:
     """Write the plain-text layout of :func:`read_text` (17 significant digits)."""
     priors, mu, sigma = to_library_arrays(model)
 
@@ -261,7 +262,7 @@ def _yaml_numbers(source: str, name: str, value, shape: tuple) -> np.ndarray:
     return arr
 
 
-def read_yaml(path) -> GMM:
+def read_yaml(path: PathLike) -> GMM:
     """Import the YAML layout of docs/deploy.md (``yaml.safe_load`` only)."""
     path = Path(path)
     data = _yaml_mapping(path)
@@ -313,7 +314,7 @@ def _yaml_mapping(path: Path) -> dict:
     return data
 
 
-def write_yaml(model: GMM, path) -> Path:
+def write_yaml(model: GMM, path: PathLike) -> Path:
     """Write the YAML layout (floats as shortest round-tripping decimals)."""
     import yaml
 
@@ -328,7 +329,7 @@ def write_yaml(model: GMM, path) -> Path:
 
 
 # ------------------------------------------------------------------------- dispatch
-def import_model(path, target=None) -> GMM:
+def import_model(path: PathLike, target: ArrayLike | None = None) -> GMM:
     """Read ``.mat`` / ``.txt`` (the library's layouts) or ``.yaml`` / ``.yml`` by suffix.
 
     Parameters

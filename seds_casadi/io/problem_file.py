@@ -30,6 +30,7 @@ from ..core.params import (
     accepts,
     expected_text,
 )
+from ..core.types import PathLike
 from ..data.demos import Demos
 from ..data.files import load_csv, load_npz
 from ..data.lasa import load_lasa
@@ -159,7 +160,7 @@ class ProblemSpec:
             raise ProblemFileError(f"{self.path}: {exc}") from None
 
 
-def parse_problem(path) -> ProblemSpec:
+def parse_problem(path: PathLike) -> ProblemSpec:
     """Read and validate a TOML problem file.
 
     Raises

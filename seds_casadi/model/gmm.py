@@ -22,6 +22,7 @@ from ..core.checks import as_array
 from ..core.exceptions import InputError, ModelFileError
 from ..core.fileio import write_json_atomic
 from ..core.params import Options, check
+from ..core.types import ArrayLike, PathLike
 from . import file as model_file
 from . import kernel
 from .lyapunov import check_metric, is_identity
@@ -173,7 +174,7 @@ class GMM:
         log_w = log_c[None] - 0.5 * np.einsum("nki,nki->nk", z, z)
         return np.exp(log_w - logsumexp(log_w, axis=1, keepdims=True)), z
 
-    def responsibilities(self, X) -> np.ndarray:
+    def responsibilities(self, X: ArrayLike) -> np.ndarray:
         """Activation weights ``h_k(xi)`` (eq. 9), computed in log space.
 
         Parameters
@@ -186,7 +187,7 @@ class GMM:
         """
         return self._weights(self._check_positions(X))[0]
 
-    def velocity(self, X, validate: bool = True) -> np.ndarray:
+    def velocity(self, X: ArrayLike, validate: bool = True) -> np.ndarray:
         """GMR velocity ``f(xi)`` (eq. 9).
 
         Parameters
@@ -217,7 +218,7 @@ class GMM:
         X = self._check_positions(X) if validate else X
         return kernel.velocity(X, self._stacked_terms)
 
-    def jacobian(self, X, validate: bool = True) -> np.ndarray:
+    def jacobian(self, X: ArrayLike, validate: bool = True) -> np.ndarray:
         """Analytic Jacobian ``df/dxi`` of the GMR velocity.
 
         ``J = sum_k h_k A_k + sum_k (A_k xi + b_k) h_k (g_k - sum_j h_j g_j)^T`` with
@@ -243,7 +244,7 @@ class GMM:
         return np.einsum("nk,kij->nij", H, A) + np.einsum("nki,nkj->nij", F, dH)
 
     # -------------------------------------------------------------- density
-    def log_likelihood(self, X, Xd) -> np.ndarray:
+    def log_likelihood(self, X: ArrayLike, Xd: ArrayLike) -> np.ndarray:
         """Per-sample joint log-density ``log P(xi, xidot)`` (eq. 5).
 
         Parameters
@@ -290,12 +291,12 @@ class GMM:
             name = next((n for n in model_file.ARRAY_FIELDS if n in str(exc)), "model")
             raise ModelFileError(f"{source}: field {name!r}: {exc}") from None
 
-    def save(self, path) -> None:
+    def save(self, path: PathLike) -> None:
         """Write the model as JSON, atomically (a crash never leaves half a file)."""
         write_json_atomic(path, self.to_dict())
 
     @classmethod
-    def load(cls, path) -> GMM:
+    def load(cls, path: PathLike) -> GMM:
         """Read a ``seds-casadi/model@1`` or ``@2`` JSON file; never executes code."""
         return cls.from_dict(model_file.read_json(path), source=str(path))
 

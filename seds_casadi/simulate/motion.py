@@ -25,6 +25,7 @@ import numpy as np
 from ..core.checks import as_array
 from ..core.exceptions import InputError
 from ..core.fileio import read_utf8
+from ..core.types import PathLike
 
 FF_REL_STEP = 1e-6  # feed-forward: central difference of the target, relative to its time scale
 
@@ -174,7 +175,7 @@ def parse_push(text: str, d: int) -> Push:
     return Push(t, jump)
 
 
-def load_target_path(path, d: int) -> TargetPath:
+def load_target_path(path: PathLike, d: int) -> TargetPath:
     """A target path from a CSV file with the header ``t,x1,..,xd`` (UTF-8, one row a sample)."""
     path = Path(path)
     text = read_utf8(path, "target path CSV")

@@ -16,14 +16,17 @@ it), pushes (state jumps at given times), an additive velocity disturbance
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
 from ..core.checks import as_array
 from ..core.exceptions import InputError
+from ..core.types import ArrayLike, Field
+from ..model.gmm import GMM
 from .field import as_field, numerical_jacobian
 from .ivp import ivp_rollout
-from .motion import as_pushes, as_target, limit_speed
+from .motion import TargetPath, as_pushes, as_target, limit_speed
 from .plan import RolloutResult, _Plan, _result
 
 DEFAULT_TOL_REL = 1e-3  # convergence radius, relative to the largest start distance
@@ -87,11 +90,12 @@ time; ``"horizon"``: every rollout runs to ``max_time`` (a controller that keeps
 is judged at its end."""
 
 
-def rollout(field, starts, *, attractor, dt: float | None = None, max_time: float | None = None,
+def rollout(field: GMM | Field, starts: ArrayLike, *, attractor: ArrayLike | Callable | TargetPath,
+            dt: float | None = None, max_time: float | None = None,
             tol: float | None = None, method: str = "euler", ivp_method: str = "BDF",
-            divergence_factor: float = DEFAULT_DIVERGENCE_FACTOR, perturbation=None,
-            record_every: int = 1, pushes=(), max_speed: float | None = None,
-            feed_forward: bool = False, settle_time: float | None = None,
+            divergence_factor: float = DEFAULT_DIVERGENCE_FACTOR,
+            perturbation: Callable | None = None, record_every: int = 1, pushes: Sequence = (),
+            max_speed: float | None = None, feed_forward: bool = False, settle_time: float | None = None,
             stop: str = "arrival") -> RolloutResult:
     """Integrate ``xidot = f(xi)`` from every start until converged, diverged or out of time.
 

@@ -6,11 +6,15 @@ import numpy as np
 
 from ..core.checks import as_array
 from ..core.exceptions import InputError
+from ..core.types import ArrayLike
+from ..model.gmm import GMM
+from .plan import RolloutResult
 from .rollout import rollout
 
 
 # ------------------------------------------------------------------------ rollouts
-def rollout_states(model, x0, v0=None, **rollout_options):
+def rollout_states(model: GMM, x0: ArrayLike, v0: ArrayLike | None = None,
+                   **rollout_options) -> RolloutResult:
     """Rollouts of the learned ``2 d`` field from ``(x0, v0)``.
 
     Parameters

@@ -13,7 +13,9 @@ import math
 import numpy as np
 
 from ..core.exceptions import InputError
+from ..core.types import Field
 from ..data.demos import Demos
+from ..model.gmm import GMM
 from ..simulate.field import as_field
 from ..simulate.rollout import budgeted_settings, rollout
 from .measures import at_demo_times, dtw_distance, eq23, swept_error_area, velocity_rmse
@@ -59,7 +61,7 @@ def _row(i: int, demo, f, path, times, final, d: int) -> dict:
     return row
 
 
-def accuracy(model_or_field, demos: Demos) -> dict:
+def accuracy(model_or_field: GMM | Field, demos: Demos) -> dict:
     """Accuracy of a model (or any velocity field) on the demos it was trained on.
 
     Parameters

@@ -21,6 +21,7 @@ import numpy as np
 from ..core.checks import as_array
 from ..core.exceptions import InputError
 from ..core.params import Integer, Real, check
+from ..core.types import ArrayLike, Field
 from ..data.demos import Demos
 from ..model.gmm import GMM
 from ..model.lyapunov import check_metric, fraction_away
@@ -55,10 +56,10 @@ from .tolerances import (
 from .verdict import Check, VerificationReport
 
 
-def verify(model_or_field, demos: Demos | None = None, *, attractor=None, margin: float = 0.0,
-           n_vdot_samples: int = 100_000, box_scale: float = 3.0, far_scale: float = 100.0,
-           n_random_starts: int = 64, seed: int = 0, rollouts: bool = True,
-           P=None, control_period: float | None = None) -> VerificationReport:
+def verify(model_or_field: GMM | Field, demos: Demos | None = None, *, attractor: ArrayLike | None = None,
+           margin: float = 0.0, n_vdot_samples: int = 100_000, box_scale: float = 3.0,
+           far_scale: float = 100.0, n_random_starts: int = 64, seed: int = 0, rollouts: bool = True,
+           P: ArrayLike | None = None, control_period: float | None = None) -> VerificationReport:
     """Verify the stability of a GMM (certificate + sampled checks) or any vector field.
 
     The Lyapunov function is the GMM's own, ``V = e^T P e`` with ``P = model.metric``; for a
