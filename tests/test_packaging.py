@@ -73,7 +73,7 @@ def test_a_missing_extra_is_one_line_naming_the_install(monkeypatch):
 
 
 def test_licence_and_typing_marker_ship():
-    assert PYPROJECT["license"] == {"text": "BSD-3-Clause"}
+    assert PYPROJECT["license"] == "BSD-3-Clause" and PYPROJECT["license-files"] == ["LICENSE"]
     licence = (ROOT / "LICENSE").read_text()
     assert licence.startswith("BSD 3-Clause License") and "seds_casadi developers" in licence
     assert (ROOT / "seds_casadi" / "py.typed").exists()
