@@ -18,6 +18,7 @@ import numpy as np
 
 from ..core.exceptions import InputError
 from ..core.extras import require
+from ..core.params import Nothing, Real, Subset, Text, check
 from ..core.types import ArrayLike, PathLike
 from .demos import Demo, Demos, resolve_target, warn_far_endpoints
 
@@ -219,6 +220,9 @@ def load_rosbag(path: PathLike, topic: str, axes: list[str] | tuple[str, ...] = 
         cannot be read, stamps out of order, more than one frame.
     """
     path = Path(path)
+    check("topic", topic, Text())
+    check("axes", axes, Subset(AXES))
+    check("split_gap", split_gap, (Nothing(), Real(0, strict=True)))
     columns = [AXES.index(a) for a in axes]
     demos, frames = [], {}
     for bag in bag_paths(path):

@@ -104,6 +104,15 @@ def test_split_and_stamp_checks_are_pure():
         check_stamps(np.array([0]), "b")
 
 
+def test_the_python_api_checks_its_arguments(tmp_path):
+    bag = write_bag(tmp_path / "b", [T0, T0 + NS], [[1, 0, 0], [0, 0, 0]])
+    with pytest.raises(InputError, match=r"^Expected axes as a non-empty list of distinct values from 'x', "
+                                         r"'y', 'z', got \['w'\]$"):
+        load_rosbag(bag, "/pose", axes=["w"])
+    with pytest.raises(InputError, match=r"^Expected split_gap as None or a finite number > 0, got -1"):
+        load_rosbag(bag, "/pose", split_gap=-1.0)
+
+
 def _bad(tmp_path, name):
     stamps = [T0 + k * NS for k in range(5)]
     pos = _line(5, [1.0, 1.0, 1.0], [0.0, 0.0, 0.0])
