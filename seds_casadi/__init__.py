@@ -15,6 +15,7 @@ from .data.demos import Demo, Demos
 from .data.files import load_csv, load_npz
 from .data.lasa import load_lasa, protocol_p1
 from .data.preprocess import preprocess
+from .data.rosbag import load_rosbag
 from .model.gmm import GMM
 from .verification.verify import verify
 
@@ -47,6 +48,7 @@ __all__ = [
     "load_csv",
     "load_lasa",
     "load_npz",
+    "load_rosbag",
     "preprocess",
     "protocol_p1",
     "verify",
