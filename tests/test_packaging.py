@@ -63,6 +63,15 @@ def test_an_extra_is_declared_and_its_library_is_not_a_core_dependency(extra):
     assert module not in [_module_of(r) for r in PYPROJECT["dependencies"]]
 
 
+def test_the_extras_load_only_when_their_feature_runs():
+    code = ("import sys, seds_casadi, seds_casadi.app.cli, seds_casadi.app.batch\n"
+            "import seds_casadi.io.problem_file\n"
+            "loaded = [m for m in ('distributed', 'dask', 'rosbags') if m in sys.modules]\n"
+            "assert not loaded, loaded\n")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+
+
 def test_a_missing_extra_is_one_line_naming_the_install(monkeypatch):
     monkeypatch.setitem(sys.modules, "distributed", None)  # import distributed -> ImportError
     with pytest.raises(InputError) as info:
