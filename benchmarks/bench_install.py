@@ -96,7 +96,10 @@ def render(stored) -> str:
             "A fresh virtual environment per install (`python3 -m venv`, its own pip), the wheels from "
             "pip's cache (filled by one unmeasured install of the same configuration): the time is "
             "unpacking and installing, not downloading. Median of the repeats; sizes of the whole "
-            "venv and of its site-packages; distributions besides pip and setuptools.", "",
+            "venv and of its site-packages; distributions besides pip and setuptools. The times "
+            "depend on the machine's load (the cores are shared): load average when the run "
+            f"started {', '.join(str(run.get('load_average')) for run in stored.runs_of())}; "
+            "compare them within one run.", "",
             table(["commit", "install", "time (s)", "venv (MB)", "site-packages (MB)", "distributions"],
                   body)]
     if {"before", "after"} <= set(core):
