@@ -104,13 +104,14 @@ def rollout(field: GMM | Field, starts: ArrayLike, *, attractor: ArrayLike | Cal
     field : GMM or callable
         ``f(X: (n, d)) -> (n, d)``; a GMM is evaluated through :class:`~seds_casadi.simulate.field.GMRField`.
     starts : array_like, shape (n_starts, n_dims)
-    attractor : array_like (n_dims,), callable ``t -> (n_dims,)``, or TargetPath
-        The target.  A moving one (callable or :class:`~seds_casadi.simulate.motion.TargetPath`)
-        translates the field with it: ``f(xi - xi*(t) + xi*_0)``, where ``xi*_0`` is the
-        field's own attractor (a GMM's; ``xi*(0)`` for a plain callable).  Without
-        ``feed_forward`` the translated field only sees where the target is, not where it
-        goes: it lags a target that keeps moving (by about speed / rate), so convergence is
-        judged only after the target stops (``settle_time``).
+    attractor : array_like, shape (n_dims,), callable or TargetPath
+        The target, fixed or ``t -> (n_dims,)``.  A moving one (callable or
+        :class:`~seds_casadi.simulate.motion.TargetPath`) translates the field with it:
+        ``f(xi - xi*(t) + xi*_0)``, where ``xi*_0`` is the field's own attractor (a GMM's;
+        ``xi*(0)`` for a plain callable).  Without ``feed_forward`` the translated field only
+        sees where the target is, not where it goes: it lags a target that keeps moving (by
+        about speed / rate), so convergence is judged only after the target stops
+        (``settle_time``).
     dt, max_time : float, optional
         Euler step and time limit; automatic (:func:`auto_settings`, plus the settle time
         and, with ``max_speed``, the time to cover the start distance at that speed).
