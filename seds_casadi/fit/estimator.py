@@ -17,6 +17,7 @@ import numpy as np
 from ..core.exceptions import InputError, NotCertifiedError, NotFittedError
 from ..core.log import progress, quiet
 from ..core.params import Boolean, Integer, IntegerRange, Options, validate
+from ..core.types import ArrayLike
 from ..data.demos import Demos, check_samples, origin_attractor
 from ..data.states import state_inputs
 from ..nlp.settings import RATE_BOUND
@@ -123,17 +124,17 @@ class SEDS:
     n_components_ : int
     """
 
-    def __init__(self, n_components=RECOMMENDED["n_components"],
-                 objective: str | None = None, *, k_range=(1, 10),
+    def __init__(self, n_components: int | str = RECOMMENDED["n_components"],
+                 objective: str | None = None, *, k_range: tuple[int, int] = (1, 10),
                  n_starts: int = 1, margin: float | None = None, encoding: str = "auto",
-                 lyapunov=None, lyapunov_solve: str = "joint",
+                 lyapunov: str | ArrayLike | None = None, lyapunov_solve: str = "joint",
                  solver: str = "ipopt", solver_options: dict | None = None, random_state: int = 0,
                  reg_covar: float = DEFAULT_REG_COVAR, require_certified: bool = True,
                  verbose: bool = False, n_jobs: int = 1, warm_start: bool = False,
                  initial_guess: str = "regression", order: int = 1,
                  density_weight: float | None = None, control_period: float | None = None,
                  select: str = "bic", rate_bound: float = RATE_BOUND,
-                 velocity_scales=VELOCITY_SCALES):
+                 velocity_scales: tuple[float, ...] = VELOCITY_SCALES):
         self.n_components = n_components
         self.objective = objective
         self.k_range = k_range
@@ -212,7 +213,8 @@ class SEDS:
             select="bic" if self.n_components == "bic" else self.select, rate_bound=self.rate_bound,
             velocity_scales=self.velocity_scales)
 
-    def fit(self, X, Xd=None, attractor=None) -> SEDS:
+    def fit(self, X: Demos | ArrayLike, Xd: ArrayLike | None = None,
+            attractor: ArrayLike | None = None) -> SEDS:
         """Learn the model.
 
         Parameters
@@ -247,7 +249,7 @@ class SEDS:
             outcome.result.model, meta=dict(outcome.result.model.meta, verification=report.statement))
         return self
 
-    def predict(self, X) -> np.ndarray:
+    def predict(self, X: ArrayLike) -> np.ndarray:
         """Velocity ``f(xi)`` of the learned model.
 
         Parameters

@@ -31,13 +31,16 @@ keeps no global state (its scratch arrays are on the stack, sized by
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 
 from ..core.exceptions import InputError
 from ..core.fileio import write_text_atomic
+from ..core.types import PathLike
 from ..model.gmm import GMM
+from ..simulate.obstacles import Obstacle
 from .functions import check_name
 
 MAX_OBSTACLES = 64
@@ -50,7 +53,7 @@ def stride(d: int) -> int:
     return d * d + 4 * d + 2
 
 
-def pack_obstacles(obstacles, t: float = 0.0) -> np.ndarray:
+def pack_obstacles(obstacles: Sequence[Obstacle], t: float = 0.0) -> np.ndarray:
     """The obstacles in the layout of ``NAME_velocity_avoid``, shape (n * stride(d),).
 
     Parameters
@@ -166,7 +169,7 @@ int NAME_velocity_avoid(const double *x, const double *obstacles, int n, double 
 """
 
 
-def generate_avoid_c(model: GMM, folder, name: str = "seds") -> dict[str, Path]:
+def generate_avoid_c(model: GMM, folder: PathLike, name: str = "seds") -> dict[str, Path]:
     """Write ``NAME_avoid.c`` and ``NAME_avoid.h`` (``NAME_velocity_avoid``) into ``folder``.
 
     They call ``NAME_velocity`` of :func:`seds_casadi.io.codegen.generate_c`'s ``NAME.c``:

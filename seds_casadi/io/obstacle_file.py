@@ -16,6 +16,7 @@ from pathlib import Path
 
 from ..core.exceptions import InputError
 from ..core.fileio import read_utf8
+from ..core.types import PathLike
 from ..simulate.obstacles import QUATERNION_NORM_TOL, Obstacle
 
 
@@ -109,7 +110,7 @@ def _obstacle(path: Path, i: int, table: dict, checks: dict) -> Obstacle:
         raise ObstacleFileError(f"{where}: {exc}") from None
 
 
-def load_obstacles(path, n_dims: int) -> list[Obstacle]:
+def load_obstacles(path: PathLike, n_dims: int) -> list[Obstacle]:
     """Read and validate an obstacle file for a ``n_dims``-dimensional model.
 
     Parameters

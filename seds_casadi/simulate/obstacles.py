@@ -23,6 +23,8 @@ from collections.abc import Sequence
 import numpy as np
 
 from ..core.exceptions import InputError
+from ..core.types import ArrayLike, Field
+from ..model.gmm import GMM
 from .field import as_field
 
 
@@ -78,9 +80,10 @@ class Obstacle:
         A moving obstacle's constant velocity: its centre is ``center + velocity t``.
     """
 
-    def __init__(self, center, axes, *, angle: float | None = None, quaternion=None,
-                 rotation=None, power=1, safety: float = 1.0, reactivity: float = 1.0,
-                 velocity=None):
+    def __init__(self, center: ArrayLike, axes: ArrayLike, *, angle: float | None = None,
+                 quaternion: ArrayLike | None = None, rotation: ArrayLike | None = None,
+                 power: int | ArrayLike = 1, safety: float = 1.0, reactivity: float = 1.0,
+                 velocity: ArrayLike | None = None):
         self.center = _vector("center", center, None)
         d = self.center.size
         self.axes = _vector("axes", axes, d)
@@ -114,7 +117,7 @@ class Obstacle:
         """
         return self.center + self.velocity * t
 
-    def gamma(self, X, t: float = 0.0) -> np.ndarray:
+    def gamma(self, X: ArrayLike, t: float = 0.0) -> np.ndarray:
         """``Gamma`` at ``X`` (n, d), shape (n,): 1 on the boundary, > 1 outside.
 
         Parameters
@@ -126,7 +129,7 @@ class Obstacle:
         Z = self._scaled(X, t)
         return np.sum(np.abs(Z) ** (2 * self.power), axis=1)
 
-    def normal(self, X, t: float = 0.0) -> np.ndarray:
+    def normal(self, X: ArrayLike, t: float = 0.0) -> np.ndarray:
         """The unit outward normal ``grad Gamma / |grad Gamma|`` at ``X`` (n, d), shape (n, d).
 
         Parameters
@@ -142,7 +145,7 @@ class Obstacle:
         with np.errstate(invalid="ignore", divide="ignore"):
             return G / np.linalg.norm(G, axis=1, keepdims=True)
 
-    def gamma_normal(self, X, t: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    def gamma_normal(self, X: ArrayLike, t: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`gamma` (n,) and :meth:`normal` (n, d) at ``X`` (n, d) in one pass.
 
         Parameters
@@ -315,7 +318,7 @@ def modulate(X, V, obstacles: Sequence[Obstacle], t: float = 0.0) -> np.ndarray:
     return U + v_o
 
 
-def min_gamma(path, obstacles: Sequence[Obstacle], times=None) -> float:
+def min_gamma(path: ArrayLike, obstacles: Sequence[Obstacle], times: ArrayLike | None = None) -> float:
     """The smallest ``Gamma`` of any obstacle along ``path`` (m, d); ``inf`` without obstacles.
 
     Parameters
@@ -349,7 +352,7 @@ class ModulatedField:
     obstacles : sequence of Obstacle
     """
 
-    def __init__(self, field, obstacles: Sequence[Obstacle]):
+    def __init__(self, field: GMM | Field, obstacles: Sequence[Obstacle]):
         self.field = as_field(field)
         self.obstacles = tuple(obstacles)
         for i, ob in enumerate(self.obstacles):
@@ -373,7 +376,7 @@ class ModulatedField:
         X = np.atleast_2d(np.asarray(X, float))
         return modulate(X, self.field(X), self.obstacles, t)
 
-    def gamma(self, X, t: float = 0.0) -> np.ndarray:
+    def gamma(self, X: ArrayLike, t: float = 0.0) -> np.ndarray:
         """Every obstacle's ``Gamma`` at ``X`` (n, d), shape (n, N).
 
         Parameters
@@ -384,7 +387,7 @@ class ModulatedField:
         return np.stack([ob.gamma(X, t) for ob in self.obstacles], axis=1)
 
 
-def modulated(field, obstacles: Sequence[Obstacle]) -> ModulatedField:
+def modulated(field: GMM | Field, obstacles: Sequence[Obstacle]) -> ModulatedField:
     """``field`` modulated to avoid ``obstacles`` (:class:`ModulatedField`).
 
     Parameters
