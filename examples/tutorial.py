@@ -179,10 +179,14 @@ else:
 # through one point would have the same velocity there. `SEDS(order=2)` learns the acceleration
 # instead, over the state `[x; v]` (paper Section V.C); its rollouts start at rest.
 #
-# Five synthetic loop demos, every 6th sample, K = 7, as `examples/fig14_second_order_loop.py`.
-# Ipopt stops at its limit of 500 iterations here (status `user_limit`): the fit then returns
-# its best feasible iterate, verified like any other model, with a `SolverWarning` (silenced
-# below; the status is printed).
+# Five synthetic loop demos, every 6th sample, K = 7, with the setup of
+# `examples/fig14_second_order_loop.py`: SEDS-Likelihood, a learned P, the velocity block
+# scaled by its RMS speed. Ipopt stops at its limit of 500 iterations here (status
+# `user_limit`): the fit then returns its best feasible iterate, verified like any other model,
+# with a `SolverWarning` (silenced below; the status is printed). `SEDS(order=2)` alone is the
+# recommended configuration: SEDS-MSE fitted at several velocity scales, the candidate whose
+# rollouts reproduce the demos best kept; on these demos it also makes 5 of 5 loops (4.2 mm DTW
+# per point) in about 1.3 times the time.
 
 # %%
 from seds_casadi.core.exceptions import SolverWarning  # noqa: E402
@@ -196,7 +200,8 @@ loops = synthetic_loop()
 t0 = time.perf_counter()
 with warnings.catch_warnings():
     warnings.simplefilter("ignore", SolverWarning)
-    second = SEDS(order=2, n_components=7, solver_options={"max_iter": 500}).fit(
+    second = SEDS(order=2, n_components=7, objective="likelihood", lyapunov="learned",
+                  velocity_scales=(1.0,), solver_options={"max_iter": 500}).fit(
         preprocess(loops, subsample=6, motion_order=2))
 print(f"fitted in {time.perf_counter() - t0:.1f} s; status {second.solve_result_.status}; "
       f"{second.verification_.statement}")
