@@ -16,13 +16,22 @@ from .verdict import Check
 
 # ---------------------------------------------------------------- certificate
 def _linear_part_table(A: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Eigenvalues, natural frequencies and damping of ``xidot = A xi`` via python-control."""
-    import control
+    """Eigenvalues, natural frequencies ``|s|`` and damping ``-Re s / |s|`` of ``xidot = A xi``.
 
-    d = A.shape[0]
-    sys = control.ss(A, np.zeros((d, 1)), np.zeros((1, d)), np.zeros((1, 1)))
-    wn, zeta, poles = control.damp(sys, doprint=False)
-    return np.asarray(poles), np.asarray(wn), np.asarray(zeta)
+    Parameters
+    ----------
+    A : ndarray, shape (d, d)
+
+    Returns
+    -------
+    poles : ndarray, shape (d,), complex
+    wn, zeta : ndarray, shape (d,)
+    """
+    poles = np.linalg.eigvals(A).astype(complex)
+    wn = np.abs(poles)
+    with np.errstate(divide="ignore", invalid="ignore"):  # a zero eigenvalue: nan, as control.damp
+        zeta = -poles.real / wn
+    return poles, wn, zeta
 
 
 def _definiteness(S: np.ndarray, d: int) -> tuple[float, float]:
