@@ -71,8 +71,9 @@ def _error_files(problem_file: str, name: str, exc: BaseException) -> tuple[dict
     return record, files
 
 
-def run_one(problem_file: str, name: str) -> tuple[dict, dict]:
-    """Worker task: solve one problem file in a private temporary folder.
+def run_one(problem_file: str, name: str, report: bool = True) -> tuple[dict, dict]:
+    """Worker task: solve one problem file in a private temporary folder (``report``: with
+    report.md and report.html, else verify.json only).
 
     Returns
     -------
@@ -91,7 +92,7 @@ def run_one(problem_file: str, name: str) -> tuple[dict, dict]:
     with tempfile.TemporaryDirectory(prefix="seds-batch-") as tmp, threadpool_limits(THREADS_PER_TASK):
         out = Path(tmp) / name
         try:
-            outcome = run_problem(Path(problem_file), out)
+            outcome = run_problem(Path(problem_file), out, report=report)
         except Exception as exc:  # reported in the table; the other problem files go on
             row["error"], files = _error_files(problem_file, name, exc)
             row["exit_code"] = row["error"]["code"]
@@ -115,14 +116,14 @@ def _failed_task(problem_file: str, name: str, exc: BaseException) -> tuple[dict
     return row, files
 
 
-def _run_local(tasks: list, jobs: int, log):
+def _run_local(tasks: list, jobs: int, log, report: bool = True):
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor, as_completed
 
     log(f"batch: {len(tasks)} problem files on {jobs} local worker process(es), "
         f"{THREADS_PER_TASK} thread each")
     with ProcessPoolExecutor(max_workers=jobs, mp_context=multiprocessing.get_context("spawn")) as pool:
-        futures = {pool.submit(run_one, problem_file, name): (problem_file, name)
+        futures = {pool.submit(run_one, problem_file, name, report): (problem_file, name)
                    for problem_file, name in tasks}
         for future in as_completed(futures):
             try:
@@ -146,7 +147,7 @@ def _check_scheduler(address: str) -> None:
                          ) from None
 
 
-def _run_dask(tasks: list, address: str, log):
+def _run_dask(tasks: list, address: str, log, report: bool = True):
     from distributed import Client, as_completed
 
     _check_scheduler(address)
@@ -158,7 +159,8 @@ def _run_dask(tasks: list, address: str, log):
         threads = client.nthreads()
         log(f"batch: {len(tasks)} problem files on the Dask cluster at {address}: {len(threads)} worker(s), "
             f"{sum(threads.values())} thread(s)")
-        futures = {client.submit(run_one, problem_file, name, pure=False): (problem_file, name)
+        futures = {client.submit(run_one, problem_file, name, report, pure=False):
+                   (problem_file, name)
                    for problem_file, name in tasks}
         for future in as_completed(futures):
             try:
@@ -206,7 +208,7 @@ def batch_exit_code(rows: list) -> int:
 
 
 def run_batch(problem_files, out, *, jobs: int | None = None, scheduler: str | None = None,
-              force: bool = False, log=quiet) -> dict:
+              force: bool = False, log=quiet, report: bool = True) -> dict:
     """Run every problem file and write the batch folder.
 
     Parameters
@@ -224,6 +226,8 @@ def run_batch(problem_files, out, *, jobs: int | None = None, scheduler: str | N
         Replace an existing batch folder.
     log : callable
         Gets the progress lines (default: discarded).
+    report : bool
+        Each run folder with report.md and report.html (default), else verify.json only.
 
     Returns
     -------
@@ -241,7 +245,8 @@ def run_batch(problem_files, out, *, jobs: int | None = None, scheduler: str | N
     jobs = min(jobs or cores, cores, len(problem_files))
     tasks = list(zip(problem_files, run_names(problem_files), strict=True))
     with RunFolder(out, force, markers=BATCH_MARKERS, inputs=problem_files) as run:
-        results = _run_dask(tasks, scheduler, log) if scheduler else _run_local(tasks, jobs, log)
+        results = (_run_dask(tasks, scheduler, log, report) if scheduler
+                   else _run_local(tasks, jobs, log, report))
         rows = {}
         for row, files in results:
             folder = run.path / row["run"]

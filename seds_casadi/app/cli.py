@@ -41,7 +41,8 @@ def _cmd_solve(args, log) -> int:
     from .pipeline import run_problem
     from .report import accuracy_text
 
-    outcome = run_problem(Path(args.problem_file), args.out, log=log, force=args.force)
+    outcome = run_problem(Path(args.problem_file), args.out, log=log, force=args.force,
+                          report=not args.no_report)
     print(f"Verdict: {outcome['verdict']}")
     print(accuracy_text(outcome["accuracy"]))
     return outcome["exit_code"]
@@ -57,7 +58,7 @@ def _cmd_batch(args, log) -> int:
     from .batch import run_batch
 
     return run_batch(args.problem_files, args.out, jobs=args.jobs, scheduler=args.scheduler,
-                     force=args.force, log=log)["exit_code"]
+                     force=args.force, log=log, report=not args.no_report)["exit_code"]
 
 
 NON_NEGATIVE = number(Real(0))
@@ -101,6 +102,11 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _no_report_option(p) -> None:
+    p.add_argument("--no-report", action="store_true",
+                   help="write verify.json but not report.md / report.html (no figures: faster)")
+
+
 def _out_options(p, what: str) -> None:
     p.add_argument("--out", required=True, help=f"{what} to write; refused if it exists and is "
                    "not empty, unless --force")
@@ -114,6 +120,7 @@ def _add_learn_commands(command) -> None:
                 _cmd_solve)
     p.add_argument("problem_file", metavar="PROBLEM", help="problem file (.toml, docs/problem_format.md)")
     _out_options(p, "run folder")
+    _no_report_option(p)
     p = command("verify", "verify a model file independently", _cmd_verify)
     p.add_argument("model", help="model file (.json, seds-casadi/model@1 or @2)")
     p.add_argument("--data", help=f"demos: {DATA_KINDS}; adds the accuracy table")
@@ -130,6 +137,7 @@ def _add_learn_commands(command) -> None:
                 _cmd_batch)
     p.add_argument("problem_files", nargs="+", metavar="PROBLEM", help="problem files (.toml)")
     _out_options(p, "batch folder")
+    _no_report_option(p)
     p.add_argument("--jobs", type=WORKERS, help="local worker processes (default: the cores)")
     p.add_argument("--scheduler", metavar="ADDRESS",
                    help="run on this dask.distributed scheduler (e.g. tcp://host:8786) instead")

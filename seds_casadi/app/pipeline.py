@@ -14,6 +14,8 @@ from ..core.exceptions import SolverError
 from ..core.fileio import jsonable, write_json_atomic
 from ..core.log import quiet
 from ..core.status import OPTIMAL, SOLVED_STATUSES, USER_LIMIT
+from ..core.threads import run_threads
+from ..core.timing import reset, timed, totals
 from ..core.versions import library_versions
 from ..fit.initial import fit_em, select_k_bic
 from ..fit.learn import learn
@@ -104,7 +106,8 @@ def fit_seds_problem(spec: ProblemSpec, demos, log=quiet, log_dir: Path | None =
     return result.model, record
 
 
-def run_problem(problem_path: Path, out_dir, log=quiet, force: bool = False) -> dict:
+def run_problem(problem_path: Path, out_dir, log=quiet, force: bool = False,
+                report: bool = True) -> dict:
     """Solve the problem file, verify the model and write the run folder.
 
     ``out_dir`` is checked before any work (:class:`~seds_casadi.app.rundir.RunFolder`); files
@@ -120,6 +123,8 @@ def run_problem(problem_path: Path, out_dir, log=quiet, force: bool = False) -> 
         Gets the progress lines (default: discarded).
     force : bool
         Replace an existing run folder of seds-casadi, whole.
+    report : bool
+        Write report.md and report.html (with their figures); ``False`` writes verify.json only.
 
     Returns
     -------
@@ -135,21 +140,22 @@ def run_problem(problem_path: Path, out_dir, log=quiet, force: bool = False) -> 
         stage and ``seds_error_log`` the kept ``error.log``.
     """
     t_start = time.perf_counter()
-    with RunFolder(out_dir, force, inputs=[problem_path]) as run:
-        with stage("input"):
+    reset()
+    with run_threads(), RunFolder(out_dir, force, inputs=[problem_path]) as run:
+        with stage("input"), timed("data"):
             spec = parse_problem(problem_path)
             demos = load_problem_data(spec)
         kind = spec["objective"]["kind"]
         log(f"data {spec.name!r}: {len(demos.demos)} demos, {demos.n_samples} samples, "
             f"d={demos.n_dims}; objective {kind}")
-        with stage("solve"):
+        with stage("solve"), timed("fit"):
             fit = fit_em_problem if kind == "em" else fit_seds_problem
             model, record = fit(spec, demos, log, log_dir=run.path)
         log(f"fitted K={model.n_components} in {record['train_time_s']:.2f} s; verifying")
-        with stage("verify"):
+        with stage("verify"), timed("verify"):
             verification = verify(model, demos, margin=record.get("margin", 0.0),
                                   control_period=record.get("control_period"))
-        with stage("accuracy"):
+        with stage("accuracy"), timed("accuracy"):
             table = accuracy(model, demos)
         code = outcome_code(record["status"], verification.certified)
         error = solver_status_error(record["status"], code)
@@ -169,9 +175,11 @@ def run_problem(problem_path: Path, out_dir, log=quiet, force: bool = False) -> 
                 quality_warnings=verification.quality_lines,
             )
             model.save(run.path / "model.json")
+            with timed("report"):
+                write_report(run.path, model, verification, demos=demos, title=spec.name,
+                             training=record, accuracy=table, error=error, full=report)
+            record["stage_s"] = totals()
             write_json_atomic(run.path / "solve.json", record)
-            write_report(run.path, model, verification, demos=demos, title=spec.name, training=record,
-                         accuracy=table, error=error)
             names = sorted(p.name for p in run.path.iterdir())
     log(f"wrote {run.shown}/: " + ", ".join(names))
     log(verification.statement)

@@ -21,6 +21,17 @@ from ..simulate.field import as_field
 PAIRS_3D = ((0, 1), (0, 2), (1, 2))
 """The three pairwise projections of a 3-D figure."""
 
+STREAM_DENSITY = 1.0
+"""Matplotlib's streamline density for a panel about 5 inches wide: lines about 1/30 of the
+panel apart (its cost grows with the square; 1.2 took 40% longer for no more legible a field)."""
+
+
+def _fixed_layout(fig: Figure, **margins) -> Figure:
+    """Fixed margins instead of the constrained layout, which measured every tick label at each
+    draw (a third of a report figure's time); the report's figures have fixed contents."""
+    fig.subplots_adjust(**margins)
+    return fig
+
 
 def _planar(field, attractor, d: int, axes=(0, 1)):
     """``g(P: (n, 2)) -> (n, 2)``: the field on the slice through ``attractor`` in ``axes``."""
@@ -85,7 +96,7 @@ def plot_lyapunov_levels(ax, attractor, extent, P=None, n_levels: int = 6, n_gri
 
 
 def plot_streamlines(ax, field, extent, demos=None, rollouts=None, attractor=None,
-                     n_grid: int = 80, density: float = 1.2, axes=(0, 1)):
+                     n_grid: int = 80, density: float = STREAM_DENSITY, axes=(0, 1)):
     """Streamlines of ``field`` with optional demos (black) and rollouts (red) on ``ax``.
 
     Parameters
@@ -206,7 +217,8 @@ def figure_overview(field, verification, demos=None) -> Figure:
     """
     if int(np.asarray(verification.attractor).shape[0]) == 3:
         return figure_overview_3d(field, verification, demos)
-    fig = Figure(figsize=(11, 5), layout="constrained")
+    fig = _fixed_layout(Figure(figsize=(11, 5)), left=0.06, right=0.99, bottom=0.09, top=0.94,
+                        wspace=0.15)
     ax1, ax2 = fig.subplots(1, 2)
     ext = extent_of(verification, "box")
     rr = verification.rollout_result
@@ -223,7 +235,8 @@ def figure_overview(field, verification, demos=None) -> Figure:
 
 def figure_eigenvalues(verification) -> Figure:
     """Eigenvalues of every ``A_k`` in the complex plane and ``lambda_max(A_k + A_k^T)`` per k."""
-    fig = Figure(figsize=(10, 4), layout="constrained")
+    fig = _fixed_layout(Figure(figsize=(10, 4)), left=0.07, right=0.99, bottom=0.12, top=0.92,
+                        wspace=0.2)
     ax1, ax2 = fig.subplots(1, 2)
     comps = verification.components
     for c in comps:

@@ -291,7 +291,8 @@ OVERVIEW_CAPTIONS = {
 
 def write_report(out_dir, model_or_field, verification: VerificationReport, demos=None,
                  title: str | None = None, training: dict | None = None,
-                 accuracy: dict | None = None, error: dict | None = None) -> dict[str, Path]:
+                 accuracy: dict | None = None, error: dict | None = None,
+                 full: bool = True) -> dict[str, Path]:
     """Write ``verify.json``, ``report.md`` and ``report.html`` into ``out_dir``.
 
     Parameters
@@ -313,11 +314,13 @@ def write_report(out_dir, model_or_field, verification: VerificationReport, demo
     error : dict, optional
         The run's machine-readable ``error`` object (:func:`seds_casadi.app.errors.error_record`),
         stored in verify.json; ``None`` when the run had none.
+    full : bool
+        ``False``: verify.json only (``--no-report``: no figures, a fraction of the time).
 
     Returns
     -------
     dict of str to Path
-        Keys ``"json"``, ``"markdown"``, ``"html"``.
+        Keys ``"json"``, ``"markdown"``, ``"html"`` (``"json"`` only when not ``full``).
     """
     if not isinstance(verification, VerificationReport):  # a caller's bug, not bad input
         raise TypeError(f"Expected a VerificationReport, got {type(verification).__name__}")
@@ -332,6 +335,8 @@ def write_report(out_dir, model_or_field, verification: VerificationReport, demo
     data["error"] = error
     paths = {"json": out / "verify.json", "markdown": out / "report.md", "html": out / "report.html"}
     write_json_atomic(paths["json"], data)
+    if not full:
+        return {"json": paths["json"]}
     write_text_atomic(paths["markdown"], render_markdown(verification, title, training, accuracy).encode())
     figures = {}
     d = int(np.asarray(verification.attractor).shape[0])

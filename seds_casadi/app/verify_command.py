@@ -5,6 +5,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from ..core.threads import run_threads
+from ..core.timing import timed
 from ..model.gmm import GMM
 from ..verification.accuracy import accuracy
 from ..verification.verify import verify
@@ -16,18 +18,18 @@ from .rundir import RunFolder
 
 def cmd_verify(args, log) -> int:
     """``seds-casadi verify MODEL.json [--data SPEC] [--margin M] [--lyapunov search] --out DIR``."""
-    with RunFolder(args.out, args.force, inputs=data_files(args.model, args.data)) as run:
-        with stage("input"):
+    with run_threads(), RunFolder(args.out, args.force, inputs=data_files(args.model, args.data)) as run:
+        with stage("input"), timed("data"):
             model = GMM.load(args.model)
             demos = load_demos(args.data, model) if args.data else None
         log(f"verifying {args.model} (K={model.n_components}, d={model.n_dims})")
-        with stage("verify"):
+        with stage("verify"), timed("verify"):
             report, model = _verified(model, demos, args, log)
         table = None
         if demos is not None:
-            with stage("accuracy"):
+            with stage("accuracy"), timed("accuracy"):
                 table = accuracy(model, demos)
-        with stage("report"):
+        with stage("report"), timed("report"):
             paths = write_report(run.path, model, report, demos=demos, title=Path(args.model).stem,
                                  accuracy=table)
             if args.lyapunov == "search" and report.metric_search.get("certified_with_P"):

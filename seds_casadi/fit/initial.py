@@ -4,6 +4,9 @@ feasible start for the solver: the paper's Algorithm 1, a constrained regression
 
 from __future__ import annotations
 
+import collections
+import dataclasses
+import hashlib
 import warnings
 
 import numpy as np
@@ -11,6 +14,8 @@ import numpy as np
 from ..core.checks import as_array, check_positive_int
 from ..core.exceptions import InputError
 from ..core.params import Options, Real, check
+from ..core.threads import run_threads
+from ..core.timing import timed
 from ..data.demos import check_samples
 from ..model.gmm import GMM
 from ..model.lyapunov import (
@@ -37,6 +42,7 @@ eq. 23 on 27 of 30 shapes, "optimal" on 28 of 30 against 30 of 30 (docs/benchmar
 convergence sections).  Algorithm 1 stays available to reproduce the paper."""
 
 
+@timed("em")
 def fit_em(X, Xd, n_components: int, attractor=None, random_state: int | None = 0,
            reg_covar: float = DEFAULT_REG_COVAR, n_init: int = 1, max_iter: int = 500) -> GMM:
     """Unconstrained GMM on ``[xi; xidot]`` by EM (full covariances, k-means init).
@@ -60,10 +66,9 @@ def fit_em(X, Xd, n_components: int, attractor=None, random_state: int | None = 
     Returns
     -------
     GMM
+        The same fit for the same arguments: the last few fits are kept, since every start
+        metric of a seed asks for it (EM is deterministic for an integer seed).
     """
-    from sklearn.exceptions import ConvergenceWarning
-    from sklearn.mixture import GaussianMixture
-
     X, Xd, _ = check_samples(X, Xd)
     n_components = check_positive_int("n_components", n_components)
     n, d = X.shape
@@ -71,6 +76,30 @@ def fit_em(X, Xd, n_components: int, attractor=None, random_state: int | None = 
         raise InputError(f"Expected n_components <= n_samples ({n}), got {n_components}")
     if n < 2:
         raise InputError(f"Expected at least 2 samples, got {n}")
+    target = np.zeros(d) if attractor is None else as_array("attractor", attractor, 1, f"({d},)")
+    if not isinstance(random_state, int | np.integer):  # no seed: a new draw each time
+        return _fit_em(X, Xd, n_components, target, random_state, reg_covar, n_init, max_iter)
+    key = (hashlib.sha1(np.ascontiguousarray(np.hstack([X, Xd]))).hexdigest(), n_components,
+           target.tobytes(), int(random_state), float(reg_covar), n_init, max_iter)
+    if key not in _EM_FITS:
+        _EM_FITS[key] = _fit_em(X, Xd, n_components, target, random_state, reg_covar, n_init,
+                                max_iter)
+        while len(_EM_FITS) > _EM_FITS_KEPT:
+            _EM_FITS.popitem(last=False)
+    fit = _EM_FITS[key]
+    return dataclasses.replace(fit, meta=dict(fit.meta))
+
+
+_EM_FITS: collections.OrderedDict = collections.OrderedDict()
+_EM_FITS_KEPT = 8
+
+
+def _fit_em(X, Xd, n_components, target, random_state, reg_covar, n_init, max_iter) -> GMM:
+    """scikit-learn's EM on the column-scaled ``[X, Xd]`` (:func:`fit_em`), on one thread
+    (:mod:`seds_casadi.core.threads`; its OpenMP library loads with it, so it is limited here)."""
+    from sklearn.exceptions import ConvergenceWarning
+    from sklearn.mixture import GaussianMixture
+
     Z = np.hstack([X, Xd])
     # Scale columns to unit variance for EM's numerics, then map back.
     scale = Z.std(axis=0)
@@ -78,12 +107,11 @@ def fit_em(X, Xd, n_components: int, attractor=None, random_state: int | None = 
     gm = GaussianMixture(n_components=n_components, covariance_type="full", init_params="kmeans",
                          reg_covar=reg_covar, random_state=random_state, n_init=n_init,
                          max_iter=max_iter)
-    with warnings.catch_warnings():
+    with warnings.catch_warnings(), run_threads():
         warnings.simplefilter("ignore", ConvergenceWarning)
         gm.fit(Z / scale)
     cov = gm.covariances_ * np.outer(scale, scale)[None]
     cov = 0.5 * (cov + np.transpose(cov, (0, 2, 1)))
-    target = np.zeros(d) if attractor is None else as_array("attractor", attractor, 1, f"({d},)")
     return GMM(priors=gm.weights_ / gm.weights_.sum(), means=gm.means_ * scale, covariances=cov,
                attractor=target, meta={"objective": "em", "n_iter": int(gm.n_iter_),
                                        "converged": bool(gm.converged_)})

@@ -22,6 +22,7 @@ import numpy as np
 from ..core.exceptions import InputError, SolverError, SolverWarning
 from ..core.log import quiet
 from ..core.status import OPTIMAL, START_FAILED
+from ..core.timing import timed
 from ..nlp.problem import build_problem
 from ..verification.certificate import is_certified
 from .config import FitConfig
@@ -211,9 +212,10 @@ def run_start(task: StartTask) -> tuple[SolveResult | None, str | None]:
     try:
         em = fit_em(X, Xd, task.n_components, attractor=task.attractor, random_state=task.seed,
                     reg_covar=c.reg_covar)
-        headroom = start_headroom_for(X, Xd, task.attractor, task.P)
-        initial = feasible_start(em, X, Xd, task.attractor, c.margin, task.P, headroom,
-                                 c.initial_guess)
+        with timed("start"):
+            headroom = start_headroom_for(X, Xd, task.attractor, task.P)
+            initial = feasible_start(em, X, Xd, task.attractor, c.margin, task.P, headroom,
+                                     c.initial_guess)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", SolverWarning)  # the status is in the record
             result = solve(X, Xd, task.attractor, initial, objective=c.objective,
@@ -257,9 +259,10 @@ def multistart(X, Xd, attractor, n_components: int, config: FitConfig, plan: Met
     X, Xd = np.asarray(X, float), np.asarray(Xd, float)
     attractor = np.asarray(attractor, float)
     t_build = time.perf_counter()
-    problem = config_problem(config, n_components, X.shape[1], X.shape[0], plan.p_role)
-    build_s = time.perf_counter() - t_build  # ~0 when this process built it before
-    problem.solver(config.solver, config.solver_options)  # the user's options fail here, first
+    with timed("build"):
+        problem = config_problem(config, n_components, X.shape[1], X.shape[0], plan.p_role)
+        build_s = time.perf_counter() - t_build  # ~0 when this process built it before
+        problem.solver(config.solver, config.solver_options)  # the user's options fail here, first
     with tempfile.TemporaryDirectory(prefix="seds-starts-") as tmp:
         tasks = _start_tasks(X, Xd, attractor, n_components, config, plan, Path(tmp),
                              None if log is quiet else log)

@@ -27,6 +27,7 @@ from ..core.status import (
     OPTIMAL_INACCURATE,
     SOLVER_ERROR,
 )
+from ..core.timing import timed
 from ..data.demos import check_samples
 from ..model.encodings import resolve_encoding
 from ..model.gmm import GMM, parameter_count
@@ -129,8 +130,10 @@ def solve(X, Xd, attractor, initial: GMM, *, objective: str = "likelihood",
     X, Xd, attractor, initial = _check_inputs(X, Xd, attractor, initial, margin, p_role)
     encoding = resolve_encoding(encoding, X.shape[1])
     t_build = time.perf_counter()
-    problem = _matching_problem(problem, initial, X.shape[0], objective, encoding, margin, p_role)
-    built = problem.solver(solver, solver_options)
+    with timed("build"):
+        problem = _matching_problem(problem, initial, X.shape[0], objective, encoding, margin,
+                                    p_role)
+        built = problem.solver(solver, solver_options)
     build_s = 0.0 if built.n_solves > 0 else time.perf_counter() - t_build  # cached: no build
     setup = _Setup.create(problem, X, Xd, attractor, initial, margin, rate_bound, max_rate)
     f0, g0 = setup.eval_fg(setup.theta0)
@@ -317,7 +320,7 @@ def _run_solver(built, problem: SEDSProblem, setup: _Setup, solver: str, log=Non
     args = dict(x0=setup.theta0, p=setup.p, lbx=setup.lbx, ubx=setup.ubx, lbg=problem.lbg,
                 ubg=problem.ubg)
     try:
-        with _interruptible(rec):
+        with _interruptible(rec), timed("solve"):
             if built.log_file is None:
                 sqp_log = _Capture()
                 with contextlib.redirect_stdout(sqp_log):

@@ -2,6 +2,7 @@
 the solve path without python-control, matplotlib or scipy.stats until they are used.  Each
 check runs in a fresh interpreter, since this test session has long loaded everything."""
 
+import json
 import subprocess
 import sys
 
@@ -37,3 +38,17 @@ def test_the_certificate_needs_no_python_control():
             "from seds_casadi.verification.certificate import is_certified\n"
             "assert is_certified(random_certified(3, 2, seed=0), 0.0)")
     assert loaded_after(code) == set()
+
+
+def test_no_report_writes_verify_json_without_matplotlib(tmp_path):
+    from tests.io.test_problem_file import GOOD, write
+
+    problem, out = write(tmp_path, GOOD), tmp_path / "run"
+    code = ("import contextlib, io\nfrom seds_casadi.app.cli import main\n"
+            f"assert main(['--quiet', 'solve', {str(problem)!r}, '--out', {str(out)!r}, "
+            "'--no-report']) in (0, 1)")
+    assert "matplotlib" not in loaded_after(code)
+    assert sorted(p.name for p in out.iterdir()) == ["model.json", "solve.json", "verify.json"]
+    stages = json.loads((out / "solve.json").read_text())["stage_s"]
+    assert {"data", "em", "fit", "verify", "accuracy", "report"} <= set(stages)
+    assert all(t >= 0 for t in stages.values()) and stages["em"] <= stages["fit"]

@@ -56,3 +56,18 @@ def test_em_bad_inputs():
     with pytest.raises(InputError, match="margin as a finite number >= 0"):
         stabilize(fit_em(np.random.default_rng(0).normal(size=(9, 2)), X[:1].repeat(9, 0), 1),
                   margin=-1.0)
+
+
+def test_em_fit_is_kept_for_the_same_seed_and_drawn_afresh_without_one():
+    from seds_casadi.fit import initial
+
+    demos = synthetic_nonlinear([[2.0, 0.0], [0.0, 2.0], [-2.0, 0.5]], n_steps=100)
+    X, Xd = demos.X, demos.Xd
+    initial._EM_FITS.clear()
+    a = initial.fit_em(X, Xd, 3, random_state=1)
+    b = initial.fit_em(X, Xd, 3, random_state=1)
+    assert len(initial._EM_FITS) == 1 and a.meta is not b.meta
+    np.testing.assert_array_equal(a.means, b.means)
+    initial.fit_em(X, Xd, 3, random_state=None)
+    initial.fit_em(X + 1.0, Xd, 3, random_state=1)
+    assert len(initial._EM_FITS) == 2
