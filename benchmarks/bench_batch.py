@@ -1,0 +1,94 @@
+"""The 30 LASA shapes with the recommended configuration in ``seds-casadi batch`` on 2 local
+worker processes: the whole command's wall time, with and without ``--no-report``.
+
+Each shape gets a problem file that names only its data (protocol P1), like
+``problems/lasa_angle_default.toml``, so the fit is ``fit.config.RECOMMENDED`` (SEDS-Likelihood,
+K = 6, the Lyapunov metric learned).  The command runs as a new process, timed from outside;
+per run, ``batch.json``'s ``time_s`` (the worker's time for that problem file).
+
+Usage: python benchmarks/bench_batch.py [--jobs 2] [--render-only] [--no-write]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from _common import ROOT, header, table, write_section
+from _results import RESULTS, load, save
+from seds_casadi.data.lasa import lasa_names
+
+PATH = RESULTS / "bench_batch.json"
+PROBLEM = """[data]
+source = "lasa"
+shape = "{shape}"
+
+[data.preprocess]
+subsample = 10
+trim_speed = 1.0
+"""
+
+
+def run_batch(jobs: int, report: bool) -> dict:
+    with tempfile.TemporaryDirectory(prefix="bench-batch-") as tmp:
+        files = []
+        for shape in lasa_names():
+            path = Path(tmp) / f"{shape}.toml"
+            path.write_text(PROBLEM.format(shape=shape))
+            files.append(str(path))
+        out = Path(tmp) / "out"
+        argv = [sys.executable, "-m", "seds_casadi.app.cli", "--quiet", "batch", *files, "--out",
+                str(out), "--jobs", str(jobs)] + ([] if report else ["--no-report"])
+        env = dict(os.environ, PYTHONPATH=str(ROOT))
+        t0 = time.perf_counter()
+        proc = subprocess.run(argv, cwd=ROOT, env=env, capture_output=True, text=True)
+        wall = time.perf_counter() - t0
+        rows = json.loads((out / "batch.json").read_text())["rows"]
+    return {"report": report, "jobs": jobs, "wall_s": wall, "exit_code": proc.returncode,
+            "n": len(rows), "certified": sum(r["verdict"] == "certified" for r in rows),
+            "errors": sum(r["error"] is not None and r.get("status") is None for r in rows),
+            "median_task_s": statistics.median(r["time_s"] for r in rows),
+            "sum_task_s": sum(r["time_s"] for r in rows)}
+
+
+def render(stored) -> str:
+    body = [["full report" if r["report"] else "--no-report", r["jobs"], r["n"], r["wall_s"],
+             r["median_task_s"], r["sum_task_s"], r["certified"], r["exit_code"]]
+            for r in stored.rows]
+    return "\n\n".join([
+        "## The 30 LASA shapes in `seds-casadi batch` (bench_batch.py)", header(stored.runs_of()),
+        "The recommended configuration (problem files that name only their data: "
+        "SEDS-Likelihood, K = 6, learned P), `seds-casadi batch --jobs 2`, one process timed "
+        "from outside; `task s` is a worker's time per problem file (`batch.json`).",
+        table(["report", "jobs", "problems", "wall s", "median task s", "sum of tasks s",
+               "certified", "batch exit code"], body)])
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--render-only", action="store_true")
+    ap.add_argument("--no-write", action="store_true")
+    ap.add_argument("--note", default="")
+    args = ap.parse_args()
+    if not args.render_only:
+        rows = []
+        for report in (True, False):
+            rows.append(run_batch(args.jobs, report))
+            print(rows[-1], flush=True)
+        save(PATH, rows, note=args.note)
+    text = render(load(PATH))
+    print(text)
+    if not args.no_write:
+        write_section("bench_batch", text)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,161 @@
+"""Cost of a solve iteration against the number of samples T and the dimension d, and the 4-D
+second-order task, in one run.
+
+- **T**: LASA Angle (protocol P1) resampled with replacement to T = 1e3, 1e4, 1e5 samples
+  (Gaussian jitter of 1% of the data's spread, so no two samples coincide), K = 6, P = I.
+- **d**: ``xidot = A (xi - xi*)`` (``data.synthetic.synthetic_linear``, ``A = -I + S - S^T``),
+  5 demos of 200 samples (T = 1000), K = 6, P = I, d = 2, 3, 4, 6.
+
+Each case is one SEDS-Likelihood and one SEDS-MSE solve of at most :data:`ITERATIONS`
+iterations from the default start (EM seed 0, constrained regression): the build time, the
+solver's time per iteration and, for T, the time per iteration and 1000 samples (flat if the
+cost is linear in T).
+- **order 2** (``--order2``, minutes): the synthetic loop of bench_second_order.py at full rate
+  (5 demos, 4-D state), K = 7, SEDS-Likelihood, the default settings (``fit.second_order.
+  fit_states``), one full fit: iterations, time per iteration, solve and wall time.
+
+Usage: python benchmarks/bench_scaling.py [--order2] [--render-only] [--no-write]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+import warnings
+
+import numpy as np
+
+from _common import header, table, write_section
+from _results import RESULTS, load, save
+from seds_casadi.core.exceptions import SolverWarning
+from seds_casadi.core.threads import run_threads
+from seds_casadi.data.lasa import load_lasa, protocol_p1
+from seds_casadi.data.synthetic import synthetic_linear
+from seds_casadi.fit.initial import feasible_start, fit_em, start_headroom_for
+from seds_casadi.fit.solve import solve
+from seds_casadi.nlp.problem import build_problem
+from seds_casadi.nlp.settings import DEFAULT_MARGIN
+
+K = 6
+ITERATIONS = 10
+PATH = RESULTS / "bench_scaling.json"
+SAMPLES = (1_000, 10_000, 100_000)
+DIMS = (2, 3, 4, 6)
+
+
+def resampled_angle(T: int, seed: int = 0):
+    demos = protocol_p1(load_lasa("Angle"))
+    rng = np.random.default_rng(seed)
+    idx = rng.integers(0, demos.X.shape[0], T)
+    jitter = 0.01 * demos.X.std(axis=0)
+    X = demos.X[idx] + jitter * rng.standard_normal((T, 2))
+    Xd = demos.Xd[idx] + 0.01 * demos.Xd.std(axis=0) * rng.standard_normal((T, 2))
+    return X, Xd, demos.target
+
+
+def linear_demos(d: int, seed: int = 0):
+    rng = np.random.default_rng(seed)
+    S = rng.standard_normal((d, d))
+    A = -np.eye(d) + 0.5 * (S - S.T)
+    starts = rng.uniform(-1.0, 1.0, (5, d)) + 2.0
+    demos = synthetic_linear(A, np.zeros(d), starts, n_steps=200, noise=0.05)
+    return demos.X, demos.Xd, demos.target
+
+
+def capped_solves(X, Xd, target, case: dict) -> list[dict]:
+    """One capped solve per objective: build time and the solver's time per iteration."""
+    em = fit_em(X, Xd, K, attractor=target, random_state=0)
+    identity = np.eye(X.shape[1])
+    guess = feasible_start(em, X, Xd, target, DEFAULT_MARGIN, identity,
+                           start_headroom_for(X, Xd, target, identity))
+    rows = []
+    for objective in ("likelihood", "mse"):
+        t0 = time.perf_counter()
+        problem = build_problem(K, X.shape[1], X.shape[0], objective=objective)
+        problem.solver("ipopt", {"max_iter": ITERATIONS})
+        build_s = time.perf_counter() - t0
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", SolverWarning)
+            r = solve(X, Xd, target, guess, objective=objective, problem=problem,
+                      solver_options={"max_iter": ITERATIONS})
+        iters = max(int(r.iterations), 1)
+        rows.append(dict(case, objective=objective, build_s=build_s, iters=iters,
+                         ms_per_iter=1e3 * float(r.timings["solve_s"]) / iters,
+                         hess_ms=1e3 * float(r.timings.get("nlp_hess_l", 0.0))
+                         / max(int(r.timings.get("n_call_nlp_hess_l", 1)), 1)))
+        print(rows[-1], flush=True)
+    return rows
+
+
+def order2_row() -> dict:
+    from seds_casadi.data.preprocess import preprocess
+    from seds_casadi.data.synthetic import synthetic_loop
+    from seds_casadi.fit.config import FitConfig
+    from seds_casadi.fit.second_order import fit_states
+
+    states = preprocess(synthetic_loop(), motion_order=2)
+    t0 = time.perf_counter()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        outcome = fit_states(states.X, states.Xd, states.target, FitConfig(n_components=7))
+    wall = time.perf_counter() - t0
+    r = outcome.result
+    iters = max(int(r.iterations), 1)
+    return {"kind": "order2", "T": int(states.X.shape[0]), "d": int(states.X.shape[1]),
+            "status": r.status, "iters": iters, "solve_s": float(r.timings["solve_s"]),
+            "ms_per_iter": 1e3 * float(r.timings["solve_s"]) / iters, "wall_s": wall}
+
+
+def render(stored) -> str:
+    rows = stored.rows
+    t_rows = [r for r in rows if r["kind"] == "T"]
+    d_rows = [r for r in rows if r["kind"] == "d"]
+    out = ["## Scaling in T and d (bench_scaling.py)", header(stored.runs_of()),
+           f"One solve of at most {ITERATIONS} iterations per case (K = 6, P = I, the default "
+           "start); `ms / iteration` is the solver's time over its iterations, `Hessian ms` one "
+           "evaluation of the Hessian of the Lagrangian. T: LASA Angle resampled to T samples; "
+           "d: a linear field in d dimensions, T = 1000."]
+    out.append(table(["objective", "T", "build s", "ms / iteration", "ms / iteration / 1000 samples",
+                      "Hessian ms"],
+                     [[r["objective"], r["T"], r["build_s"], r["ms_per_iter"],
+                       r["ms_per_iter"] / (r["T"] / 1000), r["hess_ms"]] for r in t_rows]))
+    out.append(table(["objective", "d", "build s", "ms / iteration", "Hessian ms"],
+                     [[r["objective"], r["d"], r["build_s"], r["ms_per_iter"], r["hess_ms"]]
+                      for r in d_rows]))
+    o2 = [r for r in rows if r["kind"] == "order2"]
+    if o2:
+        out.append("The 4-D second-order task (synthetic loop at full rate, K = 7, "
+                   "SEDS-Likelihood, default settings, one fit):")
+        out.append(table(["T", "state d", "status", "iterations", "ms / iteration", "solve s",
+                          "fit wall s"],
+                         [[r["T"], r["d"], r["status"], r["iters"], r["ms_per_iter"], r["solve_s"],
+                           r["wall_s"]] for r in o2]))
+    return "\n\n".join(out)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--order2", action="store_true")
+    ap.add_argument("--render-only", action="store_true")
+    ap.add_argument("--no-write", action="store_true")
+    ap.add_argument("--note", default="")
+    args = ap.parse_args()
+    if not args.render_only:
+        rows = []
+        with run_threads():
+            for T in SAMPLES:
+                rows += capped_solves(*resampled_angle(T), {"kind": "T", "T": T, "d": 2})
+            for d in DIMS:
+                rows += capped_solves(*linear_demos(d), {"kind": "d", "T": 1000, "d": d})
+            if args.order2:
+                rows.append(order2_row())
+                print(rows[-1], flush=True)
+        save(PATH, rows, note=args.note)
+    text = render(load(PATH))
+    print(text)
+    if not args.no_write:
+        write_section("bench_scaling", text)
+
+
+if __name__ == "__main__":
+    main()
