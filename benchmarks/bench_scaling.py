@@ -10,9 +10,10 @@ Each case is one SEDS-Likelihood and one SEDS-MSE solve of at most :data:`ITERAT
 iterations from the default start (EM seed 0, constrained regression): the build time, the
 solver's time per iteration and, for T, the time per iteration and 1000 samples (flat if the
 cost is linear in T).
-- **order 2** (``--order2``, minutes): the synthetic loop of bench_second_order.py at full rate
-  (5 demos, 4-D state), K = 7, SEDS-Likelihood, the default settings (``fit.second_order.
-  fit_states``), one full fit: iterations, time per iteration, solve and wall time.
+- **order 2** (``--order2``, minutes; without it the stored row is kept): the synthetic loop
+  of bench_second_order.py at full rate (5 demos, 4-D state), K = 7, SEDS-Likelihood, the
+  default settings (``fit.second_order.fit_states``), one full fit: iterations, time per
+  iteration, solve and wall time.
 
 Usage: python benchmarks/bench_scaling.py [--order2] [--render-only] [--no-write]
 """
@@ -33,6 +34,7 @@ from seds_casadi.data.lasa import load_lasa, protocol_p1
 from seds_casadi.data.synthetic import synthetic_linear
 from seds_casadi.fit.initial import feasible_start, fit_em, start_headroom_for
 from seds_casadi.fit.solve import solve
+from seds_casadi.nlp import lagrangian
 from seds_casadi.nlp.problem import build_problem
 from seds_casadi.nlp.settings import DEFAULT_MARGIN
 
@@ -41,6 +43,7 @@ ITERATIONS = 10
 PATH = RESULTS / "bench_scaling.json"
 SAMPLES = (1_000, 10_000, 100_000)
 DIMS = (2, 3, 4, 6)
+BLOCK = lagrangian.SAMPLE_BLOCK
 
 
 def resampled_angle(T: int, seed: int = 0):
@@ -62,16 +65,24 @@ def linear_demos(d: int, seed: int = 0):
     return demos.X, demos.Xd, demos.target
 
 
-def capped_solves(X, Xd, target, case: dict) -> list[dict]:
-    """One capped solve per objective: build time and the solver's time per iteration."""
+VARIANTS = (("likelihood", "blocks of 1000"), ("likelihood", "one block (before)"),
+            ("mse", "one block"))
+"""The solves of a case: the likelihood's sums over the samples in blocks of
+``nlp.lagrangian.SAMPLE_BLOCK`` (today) and in one block of all T (before); the MSE's."""
+
+
+def capped_solves(X, Xd, target, case: dict, variants=VARIANTS) -> list[dict]:
+    """One capped solve per variant: build time and the solver's time per iteration."""
     em = fit_em(X, Xd, K, attractor=target, random_state=0)
     identity = np.eye(X.shape[1])
     guess = feasible_start(em, X, Xd, target, DEFAULT_MARGIN, identity,
                            start_headroom_for(X, Xd, target, identity))
     rows = []
-    for objective in ("likelihood", "mse"):
+    for objective, sums in variants:
         t0 = time.perf_counter()
+        lagrangian.SAMPLE_BLOCK = BLOCK if sums == "blocks of 1000" else 10**9
         problem = build_problem(K, X.shape[1], X.shape[0], objective=objective)
+        lagrangian.SAMPLE_BLOCK = BLOCK
         problem.solver("ipopt", {"max_iter": ITERATIONS})
         build_s = time.perf_counter() - t0
         with warnings.catch_warnings():
@@ -79,7 +90,8 @@ def capped_solves(X, Xd, target, case: dict) -> list[dict]:
             r = solve(X, Xd, target, guess, objective=objective, problem=problem,
                       solver_options={"max_iter": ITERATIONS})
         iters = max(int(r.iterations), 1)
-        rows.append(dict(case, objective=objective, build_s=build_s, iters=iters,
+        rows.append(dict(case, objective=objective, sums=sums, build_s=build_s, iters=iters,
+                         objective_value=float(r.objective_value),
                          ms_per_iter=1e3 * float(r.timings["solve_s"]) / iters,
                          hess_ms=1e3 * float(r.timings.get("nlp_hess_l", 0.0))
                          / max(int(r.timings.get("n_call_nlp_hess_l", 1)), 1)))
@@ -110,15 +122,18 @@ def render(stored) -> str:
     rows = stored.rows
     t_rows = [r for r in rows if r["kind"] == "T"]
     d_rows = [r for r in rows if r["kind"] == "d"]
-    out = ["## Scaling in T and d (bench_scaling.py)", header(stored.runs_of()),
+    runs = stored.runs_of()
+    out = ["## Scaling in T and d (bench_scaling.py)", header(runs),
            f"One solve of at most {ITERATIONS} iterations per case (K = 6, P = I, the default "
            "start); `ms / iteration` is the solver's time over its iterations, `Hessian ms` one "
            "evaluation of the Hessian of the Lagrangian. T: LASA Angle resampled to T samples; "
            "d: a linear field in d dimensions, T = 1000."]
-    out.append(table(["objective", "T", "build s", "ms / iteration", "ms / iteration / 1000 samples",
-                      "Hessian ms"],
-                     [[r["objective"], r["T"], r["build_s"], r["ms_per_iter"],
-                       r["ms_per_iter"] / (r["T"] / 1000), r["hess_ms"]] for r in t_rows]))
+    out.append(table(["objective", "sums over the samples", "T", "build s", "ms / iteration",
+                      "ms / iteration / 1000 samples", "Hessian ms", "objective after the cap"],
+                     [[r["objective"], r.get("sums", "-"), r["T"], r["build_s"], r["ms_per_iter"],
+                       r["ms_per_iter"] / (r["T"] / 1000), r["hess_ms"],
+                       f"{r['objective_value']:.10g}" if "objective_value" in r else "-"]
+                      for r in t_rows]))
     out.append(table(["objective", "d", "build s", "ms / iteration", "Hessian ms"],
                      [[r["objective"], r["d"], r["build_s"], r["ms_per_iter"], r["hess_ms"]]
                       for r in d_rows]))
@@ -146,11 +161,15 @@ def main() -> None:
             for T in SAMPLES:
                 rows += capped_solves(*resampled_angle(T), {"kind": "T", "T": T, "d": 2})
             for d in DIMS:
-                rows += capped_solves(*linear_demos(d), {"kind": "d", "T": 1000, "d": d})
+                rows += capped_solves(*linear_demos(d), {"kind": "d", "T": 1000, "d": d},
+                                      (VARIANTS[0], VARIANTS[2]))
             if args.order2:
                 rows.append(order2_row())
                 print(rows[-1], flush=True)
-        save(PATH, rows, note=args.note)
+        kept = load(PATH)  # without --order2, the stored order-2 row stays, with its run
+        if not args.order2:
+            rows += [r for r in kept.rows if r["kind"] == "order2"]
+        save(PATH, rows, runs=kept.runs, note=args.note)
     text = render(load(PATH))
     print(text)
     if not args.no_write:

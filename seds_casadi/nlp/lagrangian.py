@@ -63,6 +63,48 @@ def _grad_f_function(theta, p, f, grad) -> ca.Function:
     return ca.Function("nlp_grad_f", [theta, p], [f, grad], ["x", "p"], ["f", "grad_f_x"])
 
 
+SAMPLE_BLOCK = 1000
+"""Samples per block of the likelihood's sums over the data.  CasADi's products of
+``(n, T)`` matrices grew faster than ``T``: one Hessian at T = 1e5 took 2.6 s against 6.7 ms at
+1e3; summed per block of 1000 samples the cost stays linear (docs/benchmarks.md, scaling).  Up to
+one block (LASA's ~700 samples) the graph is the unblocked one, number for number."""
+
+
+def _sample_sums(vr, X, Xd, xs, n_dims: int, K: int, T: int) -> tuple:
+    """Over ``T`` samples: ``sum_t logsumexp(eta_t)``, ``psi h^T`` (n_f, K) and the Gram matrix
+    ``psi4 pairs(h)^T`` of the likelihood, with ``eta = R^T psi`` and ``h = softmax(eta)``."""
+    feats, moments = (fn.map(fn.name(), "serial", T, [2], []) for fn in feature_functions(n_dims))
+    eta = ca.SX.sym("eta", K)
+    lse = ca.Function("lse", [eta], [ca.logsumexp(eta)]).map("lse", "serial", T, [], [0])
+    soft = ca.Function("softmax", [eta], [ca.exp(eta - ca.logsumexp(eta))]).map(T)
+    psi, psi4 = feats(X, Xd, xs), moments(X, Xd, xs)
+    eta_t = ca.reshape(vr, n_features(n_dims), K).T @ psi  # (K, T)
+    h_t = soft(eta_t)
+    return lse(eta_t), psi @ h_t.T, psi4 @ pair_weights(K).map(T)(h_t).T
+
+
+def blocked_sample_sums(vr, X, Xd, xs, n_dims: int, K: int, T: int,
+                        block: int | None = None) -> tuple:
+    """:func:`_sample_sums` summed over blocks of ``block`` samples (default
+    :data:`SAMPLE_BLOCK`) and the remainder; one block when ``T <= block``."""
+    block = SAMPLE_BLOCK if block is None else block
+    if T <= block:
+        return _sample_sums(vr, X, Xd, xs, n_dims, K, T)
+    n_blocks, rest = divmod(T, block)
+    ins = [ca.MX.sym("vr", vr.shape[0]), ca.MX.sym("X", n_dims, block),
+           ca.MX.sym("Xd", n_dims, block), ca.MX.sym("xs", n_dims)]
+    parts = _sample_sums(*ins, n_dims, K, block)
+    full = n_blocks * block
+    # one map per sum, so that the objective's and the gradient's graphs skip the Gram matrix
+    sums = [ca.Function(f"likelihood_block_{i}", ins, [part]).map(
+        f"likelihood_blocks_{i}", "serial", n_blocks, [0, 3], [0])(vr, X[:, :full], Xd[:, :full], xs)
+        for i, part in enumerate(parts)]
+    if rest:
+        tail = _sample_sums(vr, X[:, full:], Xd[:, full:], xs, n_dims, K, rest)
+        sums = [a + b for a, b in zip(sums, tail, strict=True)]
+    return tuple(sums)
+
+
 def likelihood_graph(layout: Layout, T: int, theta, p, X, Xd, xs, floor: float, delta: float,
                      stab_mx: tuple) -> ObjectiveGraph:
     """Objective, constraints, gradient and a structured exact Hessian of the Lagrangian (MX).
@@ -70,7 +112,6 @@ def likelihood_graph(layout: Layout, T: int, theta, p, X, Xd, xs, floor: float, 
     ``stab_mx`` is ``(margin, vec P)`` taken from ``p``.
     """
     K = layout.n_components
-    n_f = n_features(layout.n_dims)
     th, xs_sx = ca.SX.sym("theta", layout.size), ca.SX.sym("xs", layout.n_dims)
     mg, pm = stability_symbols(layout)
     R_sx, g_sx = natural_parameters(th, xs_sx, layout, floor, mg, delta, pm)
@@ -83,23 +124,15 @@ def likelihood_graph(layout: Layout, T: int, theta, p, X, Xd, xs, floor: float, 
     h2_fun = ca.Function("natural_hess", [*inputs, a_sx, lam_sx],
                          [ca.hessian(ca.dot(a_sx, vec_r) + ca.dot(lam_sx, g_sx), th)[0]])
     vjp = ca.Function("natural_vjp", [*inputs, a_sx], [ca.gradient(ca.dot(a_sx, vec_r), th)])
-    feats, moments = (fn.map(fn.name(), "serial", T, [2], []) for fn in feature_functions(layout.n_dims))
-    eta = ca.SX.sym("eta", K)
-    lse = ca.Function("lse", [eta], [ca.logsumexp(eta)]).map("lse", "serial", T, [], [0])
-    soft = ca.Function("softmax", [eta], [ca.exp(eta - ca.logsumexp(eta))]).map(T)
-    pairs = pair_weights(K).map(T)
     scatter = gram_scatter(2 * layout.n_dims + 1, K)
 
-    psi, psi4 = feats(X, Xd, xs), moments(X, Xd, xs)
     vr, g_mx = r_fun(theta, xs, *stab_mx)
-    eta_t = ca.reshape(vr, n_f, K).T @ psi  # (K, T)
-    f = -lse(eta_t) / T
+    lse_sum, psi_h, gram = blocked_sample_sums(vr, X, Xd, xs, layout.n_dims, K, T)
+    f = -lse_sum / T
 
     lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", ng)
-    h_t = soft(eta_t)
-    grad_r = -(psi @ h_t.T) / T
-    gram = psi4 @ pairs(h_t).T
-    n = n_f * K
+    grad_r = -psi_h / T
+    n = n_features(layout.n_dims) * K
     h_rr = -ca.reshape(ca.mtimes(scatter, ca.vec(gram)), n, n) / T
     jac = j_fun(theta, xs, *stab_mx)
     hess = lam_f * (jac.T @ h_rr @ jac) + h2_fun(theta, xs, *stab_mx, lam_f * ca.vec(grad_r), lam_g)

@@ -99,3 +99,28 @@ def test_gauss_newton_hessian_without_the_density_term_is_exact_at_zero_residual
     H_auto = np.asarray(auto(setup.theta0, setup.p, lam_g))
     H_gn = np.asarray(pb.gauss_newton[1](setup.theta0, setup.p, 0.7, lam_g))
     assert np.abs(H_gn - H_auto).max() <= TOL_EXACT * max(1.0, np.abs(H_auto).max())
+
+
+@pytest.mark.parametrize("block", [7, 10])  # 30 samples: blocks and a rest of 2, blocks only
+def test_likelihood_summed_in_sample_blocks_equals_casadi_ad(block, monkeypatch):
+    from seds_casadi.nlp import lagrangian
+
+    monkeypatch.setattr(lagrangian, "SAMPLE_BLOCK", block)
+    test_structured_hessian_equals_casadi_ad(2, 2, "likelihood", "cholesky", "joint")
+
+
+@pytest.mark.parametrize("T,block", [(30, 7), (30, 10), (30, 30)])
+def test_sample_block_sums_equal_the_sums_over_all_samples(T, block):
+    from seds_casadi.nlp.lagrangian import _sample_sums, blocked_sample_sums
+    from seds_casadi.nlp.natural import n_features
+
+    K, d = 3, 2
+    rng = np.random.default_rng(T + block)
+    ins = [ca.MX.sym("vr", n_features(d) * K), ca.MX.sym("X", d, T), ca.MX.sym("Xd", d, T),
+           ca.MX.sym("xs", d)]
+    vals = [0.1 * rng.standard_normal(v.shape) for v in ins]
+    whole = ca.Function("whole", ins, list(_sample_sums(*ins, d, K, T)))(*vals)
+    blocked = ca.Function("blocked", ins, list(blocked_sample_sums(*ins, d, K, T, block)))(*vals)
+    for a, b in zip(whole, blocked, strict=True):
+        a, b = np.asarray(a), np.asarray(b)
+        assert a.shape == b.shape and np.abs(a - b).max() <= TOL_EXACT * max(1.0, np.abs(a).max())
