@@ -21,6 +21,7 @@ Usage: python benchmarks/bench_scaling.py [--order2] [--render-only] [--no-write
 from __future__ import annotations
 
 import argparse
+import contextlib
 import time
 import warnings
 
@@ -43,7 +44,6 @@ ITERATIONS = 10
 PATH = RESULTS / "bench_scaling.json"
 SAMPLES = (1_000, 10_000, 100_000)
 DIMS = (2, 3, 4, 6)
-BLOCK = lagrangian.SAMPLE_BLOCK
 
 
 def resampled_angle(T: int, seed: int = 0):
@@ -65,10 +65,26 @@ def linear_demos(d: int, seed: int = 0):
     return demos.X, demos.Xd, demos.target
 
 
-VARIANTS = (("likelihood", "blocks of 1000"), ("likelihood", "one block (before)"),
-            ("mse", "one block"))
-"""The solves of a case: the likelihood's sums over the samples in blocks of
-``nlp.lagrangian.SAMPLE_BLOCK`` (today) and in one block of all T (before); the MSE's."""
+TODAY = {}
+BEFORE = {"SAMPLE_BLOCK": 10**9, "BLAS_MIN_DIMS": 10**9}
+VARIANTS = (("likelihood", "today", TODAY), ("likelihood", "before", BEFORE), ("mse", "today", TODAY),
+            ("mse", "before", BEFORE))
+"""The solves of a case: the likelihood as today (sums in blocks of
+``nlp.lagrangian.SAMPLE_BLOCK`` samples) and the Hessians' products over the samples on BLAS
+from ``BLAS_MIN_DIMS`` on, and before (one block of all T, CasADi's reference product)."""
+
+
+@contextlib.contextmanager
+def lagrangian_settings(settings: dict):
+    """``nlp.lagrangian``'s module settings replaced while a problem is built."""
+    old = {k: getattr(lagrangian, k) for k in settings}
+    for k, v in settings.items():
+        setattr(lagrangian, k, v)
+    try:
+        yield
+    finally:
+        for k, v in old.items():
+            setattr(lagrangian, k, v)
 
 
 def capped_solves(X, Xd, target, case: dict, variants=VARIANTS) -> list[dict]:
@@ -78,11 +94,10 @@ def capped_solves(X, Xd, target, case: dict, variants=VARIANTS) -> list[dict]:
     guess = feasible_start(em, X, Xd, target, DEFAULT_MARGIN, identity,
                            start_headroom_for(X, Xd, target, identity))
     rows = []
-    for objective, sums in variants:
+    for objective, label, settings in variants:
         t0 = time.perf_counter()
-        lagrangian.SAMPLE_BLOCK = BLOCK if sums == "blocks of 1000" else 10**9
-        problem = build_problem(K, X.shape[1], X.shape[0], objective=objective)
-        lagrangian.SAMPLE_BLOCK = BLOCK
+        with lagrangian_settings(settings):
+            problem = build_problem(K, X.shape[1], X.shape[0], objective=objective)
         problem.solver("ipopt", {"max_iter": ITERATIONS})
         build_s = time.perf_counter() - t0
         with warnings.catch_warnings():
@@ -90,7 +105,7 @@ def capped_solves(X, Xd, target, case: dict, variants=VARIANTS) -> list[dict]:
             r = solve(X, Xd, target, guess, objective=objective, problem=problem,
                       solver_options={"max_iter": ITERATIONS})
         iters = max(int(r.iterations), 1)
-        rows.append(dict(case, objective=objective, sums=sums, build_s=build_s, iters=iters,
+        rows.append(dict(case, objective=objective, variant=label, build_s=build_s, iters=iters,
                          objective_value=float(r.objective_value),
                          ms_per_iter=1e3 * float(r.timings["solve_s"]) / iters,
                          hess_ms=1e3 * float(r.timings.get("nlp_hess_l", 0.0))
@@ -99,21 +114,23 @@ def capped_solves(X, Xd, target, case: dict, variants=VARIANTS) -> list[dict]:
     return rows
 
 
-def order2_row() -> dict:
+def order2_row(label: str, settings: dict) -> dict:
     from seds_casadi.data.preprocess import preprocess
     from seds_casadi.data.synthetic import synthetic_loop
     from seds_casadi.fit.config import FitConfig
+    from seds_casadi.fit.multistart import problem_for
     from seds_casadi.fit.second_order import fit_states
 
     states = preprocess(synthetic_loop(), motion_order=2)
+    problem_for.cache_clear()  # the variants build their own problems
     t0 = time.perf_counter()
-    with warnings.catch_warnings():
+    with warnings.catch_warnings(), lagrangian_settings(settings):
         warnings.simplefilter("ignore")
         outcome = fit_states(states.X, states.Xd, states.target, FitConfig(n_components=7))
     wall = time.perf_counter() - t0
     r = outcome.result
     iters = max(int(r.iterations), 1)
-    return {"kind": "order2", "T": int(states.X.shape[0]), "d": int(states.X.shape[1]),
+    return {"kind": "order2", "variant": label, "T": int(states.X.shape[0]), "d": int(states.X.shape[1]),
             "status": r.status, "iters": iters, "solve_s": float(r.timings["solve_s"]),
             "ms_per_iter": 1e3 * float(r.timings["solve_s"]) / iters, "wall_s": wall}
 
@@ -127,24 +144,29 @@ def render(stored) -> str:
            f"One solve of at most {ITERATIONS} iterations per case (K = 6, P = I, the default "
            "start); `ms / iteration` is the solver's time over its iterations, `Hessian ms` one "
            "evaluation of the Hessian of the Lagrangian. T: LASA Angle resampled to T samples; "
-           "d: a linear field in d dimensions, T = 1000."]
-    out.append(table(["objective", "sums over the samples", "T", "build s", "ms / iteration",
+           "d: a linear field in d dimensions, T = 1000. Graph `today`: the likelihood's sums "
+           "over the samples in blocks of 1000, the Hessians' products over the samples on BLAS "
+           "from d = 3 on; `before`: one block of all T samples and CasADi's reference "
+           "products. Both in the same run."]
+    out.append(table(["objective", "graph", "T", "build s", "ms / iteration",
                       "ms / iteration / 1000 samples", "Hessian ms", "objective after the cap"],
-                     [[r["objective"], r.get("sums", "-"), r["T"], r["build_s"], r["ms_per_iter"],
+                     [[r["objective"], r.get("variant", "-"), r["T"], r["build_s"], r["ms_per_iter"],
                        r["ms_per_iter"] / (r["T"] / 1000), r["hess_ms"],
                        f"{r['objective_value']:.10g}" if "objective_value" in r else "-"]
                       for r in t_rows]))
-    out.append(table(["objective", "d", "build s", "ms / iteration", "Hessian ms"],
-                     [[r["objective"], r["d"], r["build_s"], r["ms_per_iter"], r["hess_ms"]]
-                      for r in d_rows]))
+    out.append(table(["objective", "graph", "d", "build s", "ms / iteration", "Hessian ms",
+                      "objective after the cap"],
+                     [[r["objective"], r.get("variant", "-"), r["d"], r["build_s"], r["ms_per_iter"],
+                       r["hess_ms"], f"{r['objective_value']:.10g}" if "objective_value" in r
+                       else "-"] for r in d_rows]))
     o2 = [r for r in rows if r["kind"] == "order2"]
     if o2:
         out.append("The 4-D second-order task (synthetic loop at full rate, K = 7, "
                    "SEDS-Likelihood, default settings, one fit):")
-        out.append(table(["T", "state d", "status", "iterations", "ms / iteration", "solve s",
-                          "fit wall s"],
-                         [[r["T"], r["d"], r["status"], r["iters"], r["ms_per_iter"], r["solve_s"],
-                           r["wall_s"]] for r in o2]))
+        out.append(table(["graph", "T", "state d", "status", "iterations", "ms / iteration",
+                          "solve s", "fit wall s"],
+                         [[r.get("variant", "-"), r["T"], r["d"], r["status"], r["iters"],
+                           r["ms_per_iter"], r["solve_s"], r["wall_s"]] for r in o2]))
     return "\n\n".join(out)
 
 
@@ -161,11 +183,11 @@ def main() -> None:
             for T in SAMPLES:
                 rows += capped_solves(*resampled_angle(T), {"kind": "T", "T": T, "d": 2})
             for d in DIMS:
-                rows += capped_solves(*linear_demos(d), {"kind": "d", "T": 1000, "d": d},
-                                      (VARIANTS[0], VARIANTS[2]))
+                rows += capped_solves(*linear_demos(d), {"kind": "d", "T": 1000, "d": d})
             if args.order2:
-                rows.append(order2_row())
-                print(rows[-1], flush=True)
+                for _, label, settings in VARIANTS[:2]:
+                    rows.append(order2_row(label, settings))
+                    print(rows[-1], flush=True)
         kept = load(PATH)  # without --order2, the stored order-2 row stays, with its run
         if not args.order2:
             rows += [r for r in kept.rows if r["kind"] == "order2"]

@@ -70,6 +70,24 @@ SAMPLE_BLOCK = 1000
 one block (LASA's ~700 samples) the graph is the unblocked one, number for number."""
 
 
+BLAS_MIN_DIMS = 3
+"""From this dimension on, the Hessians' products over the samples (moments times per-sample
+weights) run on the BLAS CasADi was built with (``mtimes(.., "classic")``): the likelihood's
+Gram product at d = 4 (495 moments, K = 7) took 3.5 ms against CasADi's reference kernel's
+19.5 ms on 700 samples.  In 2-D the products are small and keep the reference kernel, whose
+numbers the LASA tables hold (docs/benchmarks.md, scaling)."""
+
+
+def sample_product(A, B, n_dims: int):
+    """``A B^T`` over the samples (the columns of both): BLAS from :data:`BLAS_MIN_DIMS` on."""
+    if n_dims >= BLAS_MIN_DIMS:
+        try:
+            return ca.mtimes(A, B.T, "classic")
+        except (TypeError, NotImplementedError):  # a CasADi before BLAS plugins (3.8)
+            pass
+    return A @ B.T
+
+
 def _sample_sums(vr, X, Xd, xs, n_dims: int, K: int, T: int) -> tuple:
     """Over ``T`` samples: ``sum_t logsumexp(eta_t)``, ``psi h^T`` (n_f, K) and the Gram matrix
     ``psi4 pairs(h)^T`` of the likelihood, with ``eta = R^T psi`` and ``h = softmax(eta)``."""
@@ -80,7 +98,7 @@ def _sample_sums(vr, X, Xd, xs, n_dims: int, K: int, T: int) -> tuple:
     psi, psi4 = feats(X, Xd, xs), moments(X, Xd, xs)
     eta_t = ca.reshape(vr, n_features(n_dims), K).T @ psi  # (K, T)
     h_t = soft(eta_t)
-    return lse(eta_t), psi @ h_t.T, psi4 @ pair_weights(K).map(T)(h_t).T
+    return lse(eta_t), psi @ h_t.T, sample_product(psi4, pair_weights(K).map(T)(h_t), n_dims)
 
 
 def blocked_sample_sums(vr, X, Xd, xs, n_dims: int, K: int, T: int,
@@ -206,7 +224,8 @@ def mse_graph(layout: Layout, T: int, theta, p, X, Xd, xs, floor: float, delta: 
         weights = compiled(mse_sample_weights(layout, density_weight, gauss_newton)).map(
             "mse_weights", "serial", T, [2, 4], [4])
         c, w_sa, hh, g_s, g_a = weights(X, Xd, xs, logits, N[n_s:])
-        G = ca.vertcat(ca.vec(phi4 @ c.T), ca.vec(phi @ w_sa.T), ca.vec(phi @ hh.T))
+        G = ca.vertcat(*(ca.vec(sample_product(a, b, d)) for a, b in ((phi4, c), (phi, w_sa),
+                                                                      (phi, hh))))
         h_nn = ca.reshape(ca.mtimes(scatter, G), n, n) / T
         grad_n = in_n(g_s, g_a)
         lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", g_sx.shape[0])

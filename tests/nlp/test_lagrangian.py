@@ -19,6 +19,7 @@ from tests.tolerances import TOL_EXACT
     (2, 2, "likelihood", "minors", "joint"), (2, 3, "likelihood", "cholesky", "joint"),
     (2, 2, "mse", "minors", "identity"), (2, 2, "mse", "cholesky", "fixed"),
     (2, 2, "mse", "minors", "joint"), (2, 2, "mse", "cholesky", "joint"),
+    (2, 3, "mse", "cholesky", "joint"),  # d >= 3: the products over the samples on BLAS
     (2, 2, "direction", "minors", "joint"),
 ])
 def test_structured_hessian_equals_casadi_ad(K, d, objective, encoding, metric):
