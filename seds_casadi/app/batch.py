@@ -72,8 +72,16 @@ def _error_files(problem_file: str, name: str, exc: BaseException) -> tuple[dict
 
 
 def run_one(problem_file: str, name: str, report: bool = True) -> tuple[dict, dict]:
-    """Worker task: solve one problem file in a private temporary folder (``report``: with
-    report.md and report.html, else verify.json only).
+    """Worker task: solve one problem file in a private temporary folder.
+
+    Parameters
+    ----------
+    problem_file : str
+        The problem file (absolute path).
+    name : str
+        The run folder's name in the batch folder.
+    report : bool
+        With report.md and report.html (default), else verify.json only.
 
     Returns
     -------

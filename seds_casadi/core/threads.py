@@ -15,7 +15,13 @@ RUN_THREADS = 1
 def run_threads(threads: int = RUN_THREADS):
     """A context in which the loaded BLAS and OpenMP libraries use ``threads`` threads
     (a library loaded inside it keeps its own setting: :func:`seds_casadi.fit.initial.fit_em`
-    limits scikit-learn's OpenMP itself)."""
+    limits scikit-learn's OpenMP itself).
+
+    Parameters
+    ----------
+    threads : int
+        Threads per library (default :data:`RUN_THREADS`).
+    """
     from threadpoolctl import threadpool_limits
 
     return threadpool_limits(threads)

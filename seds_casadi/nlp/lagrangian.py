@@ -103,8 +103,25 @@ def _sample_sums(vr, X, Xd, xs, n_dims: int, K: int, T: int) -> tuple:
 
 def blocked_sample_sums(vr, X, Xd, xs, n_dims: int, K: int, T: int,
                         block: int | None = None) -> tuple:
-    """:func:`_sample_sums` summed over blocks of ``block`` samples (default
-    :data:`SAMPLE_BLOCK`) and the remainder; one block when ``T <= block``."""
+    """:func:`_sample_sums` summed over blocks of ``block`` samples and the remainder; one
+    block when ``T <= block``.
+
+    Parameters
+    ----------
+    vr : casadi.MX, shape (n_f K, 1)
+        ``vec R``, the natural parameters.
+    X, Xd : casadi.MX, shape (n_dims, T)
+    xs : casadi.MX, shape (n_dims, 1)
+    n_dims, K, T : int
+    block : int, optional
+        Samples per block (default :data:`SAMPLE_BLOCK`).
+
+    Returns
+    -------
+    tuple of casadi.MX
+        ``sum_t logsumexp(eta_t)`` (1, 1), ``psi h^T`` (n_f, K), the Gram matrix
+        (quartic moments, K (K + 1) / 2).
+    """
     block = SAMPLE_BLOCK if block is None else block
     if T <= block:
         return _sample_sums(vr, X, Xd, xs, n_dims, K, T)
