@@ -87,7 +87,11 @@ def render(results: Results) -> str:
            f"LASA, protocol P1, K = 6, EM seed 0, P = I, one solve per shape and lever from the same "
            f"start; medians over {len(shapes)} shapes. `vs default` is the median over shapes of "
            "the per-shape time ratio; `objective change` the largest relative change of the "
-           "final objective against the default."]
+           "final objective against the default. Neither lever is kept as a default for the "
+           "solve (the thread count is, for the whole run: EM and the metric search gain from "
+           "it, docs: wall section). The two graph levers kept (the likelihood's sample blocks "
+           "above 1000 samples, BLAS products from d = 3; scaling section) leave these 2-D "
+           "graphs of fewer than 1000 samples as they were."]
     for objective in OBJECTIVES:
         mine = [r for r in rows if r["objective"] == objective]
         base = {r["shape"]: r for r in mine if r["lever"] == "default"}
