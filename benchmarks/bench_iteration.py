@@ -89,7 +89,7 @@ def render(results: Results) -> str:
            "the per-shape time ratio; `objective change` the largest relative change of the "
            "final objective against the default. Neither lever is kept as a default for the "
            "solve (the thread count is, for the whole run: EM and the metric search gain from "
-           "it, docs: wall section). The two graph levers kept (the likelihood's sample blocks "
+           "it: the wall section). The two graph levers kept (the likelihood's sample blocks "
            "above 1000 samples, BLAS products from d = 3; scaling section) leave these 2-D "
            "graphs of fewer than 1000 samples as they were."]
     for objective in OBJECTIVES:
