@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import re
 import sys
 import tempfile
 import traceback
@@ -65,8 +66,21 @@ POSITIVE = number(Real(0, strict=True))
 WORKERS = number(Integer(1), int)
 
 
+NEGATIVE_NUMBER = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$|^-(inf|infinity|nan)$", re.I)
+"""What argparse must read as a negative number, not an option: ``-10``, ``-1.5``, ``-1e1``,
+``-.5E-3`` (argparse's own pattern misses the exponent); ``-inf`` too, refused by the number's
+rule with its own message."""
+
+
 class _Parser(argparse.ArgumentParser):
-    """Bad usage is bad input: one line and exit 3 (argparse's own 2 means solver failure here)."""
+    """Bad usage is bad input: one line and exit 3 (argparse's own 2 means solver failure here).
+
+    Every number an option takes may be negative in any float spelling (:data:`NEGATIVE_NUMBER`).
+    """
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self._negative_number_matcher = NEGATIVE_NUMBER
 
     def error(self, message):
         self.exit(EXIT_INPUT, f"seds-casadi: error: {message} (see {self.prog} --help)\n")

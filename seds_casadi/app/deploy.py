@@ -26,9 +26,12 @@ REPAIR_MARKERS = ("repair.json",)
 
 
 def default_name(path) -> str:
-    """A C identifier from a file name: other characters become ``_``, a leading digit gets ``m_``."""
+    """A C identifier from a file name: other characters become ``_``; a name that does not start
+    with a letter, or is a keyword or library name (:mod:`seds_casadi.io.cnames`), gets ``m_``."""
+    from ..io.cnames import name_problem
+
     name = re.sub(r"[^A-Za-z0-9_]", "_", Path(path).stem)[:60] or "model"
-    return name if name[0].isalpha() else f"m_{name}"
+    return name if name_problem(name) is None else f"m_{name}"
 
 
 def cmd_import(args, log) -> int:
@@ -55,12 +58,14 @@ def cmd_import(args, log) -> int:
 
 def cmd_export(args, log) -> int:
     """``seds-casadi export MODEL.json --format F --out DIR [--name NAME] [--force]``."""
-    from ..io.functions import check_name
+    from ..io.cnames import check_name
 
+    if args.name is not None:
+        check_name(args.name, "--name")  # before the output folder or the model is touched
     with RunFolder(args.out, args.force, markers=EXPORT_MARKERS, inputs=[args.model]) as run:
         with stage("input"):
             model = GMM.load(args.model)
-            name = check_name(args.name) if args.name else default_name(args.model)
+            name = args.name if args.name else default_name(args.model)
         paths = _export_files(model, args.format, run.path, name)
         write_json_atomic(run.path / "export.json", {
             "format": "seds-casadi/export@1", "model": str(args.model), "export_format": args.format,

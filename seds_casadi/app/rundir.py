@@ -4,7 +4,10 @@ Every command that writes a folder writes it through :class:`RunFolder`; ``impor
 writes one model file, through :class:`OutputFile`.
 
 
-- An existing file, an empty path or an existing non-empty folder is refused up front.
+- Every command asks this module, before any work: an empty path, a path with a control
+  character, an existing file where a folder is due (or a folder where a file is due), a
+  place that cannot be written, an existing non-empty folder or file that may not be replaced,
+  and an output at or above one of the command's inputs are all refused (exit 3).
 - ``force=True`` replaces an existing folder only if it is a run folder of this tool (it
   holds one of the marker files, e.g. ``solve.json`` or ``verify.json``); the old folder is
   moved aside and deleted only after the new one is in place, so old and new files never mix.
@@ -20,6 +23,7 @@ import shutil
 from pathlib import Path
 
 from ..core.exceptions import InputError, SEDSError
+from ..core.fileio import check_path_text, path_problem
 from .errors import write_error_log
 
 RUN_MARKERS = ("solve.json", "verify.json")
@@ -46,11 +50,7 @@ def check_out(out, force: bool = False, markers=RUN_MARKERS, inputs=()) -> Path:
         Empty path, an existing file, an existing non-empty folder that may not be replaced,
         or a folder that holds an input.
     """
-    if out is None or (isinstance(out, str) and not out.strip()):
-        raise InputError(f"output folder: expected a folder path, got {out!r}")
-    path = Path(os.path.abspath(out))
-    shown = Path(out)
-    _refuse_inputs_inside(path, shown, inputs)
+    path, shown = _output_path(out, "output folder", inputs)
     if path.is_symlink() or path.exists():
         if not path.is_dir():
             raise InputError(f"output folder {shown}: expected a folder, got an existing file")
@@ -67,9 +67,23 @@ def check_out(out, force: bool = False, markers=RUN_MARKERS, inputs=()) -> Path:
     return path
 
 
+def _output_path(out, what: str, inputs) -> tuple[Path, Path]:
+    """The checks every output path gets, folder or file: a path at all, no control characters,
+    and no input at or under it; ``(absolute path, path as given)``."""
+    if out is None or (isinstance(out, str) and not out.strip()):
+        noun = what.split()[-1]
+        raise InputError(f"{what}: expected a {noun} path, got {out!r}")
+    check_path_text(out, what)
+    path, shown = Path(os.path.abspath(out)), Path(out)
+    _refuse_inputs_inside(path, shown, inputs)
+    return path, shown
+
+
 def _refuse_inputs_inside(path: Path, shown: Path, inputs) -> None:
     real = Path(os.path.realpath(path))
     for item in inputs:
+        if path_problem(item) is not None:
+            continue  # refused by name where it is read
         source = Path(os.path.realpath(item))
         if source == real or real in source.parents:
             where = "is" if source == real else "holds"
@@ -176,10 +190,7 @@ def check_out_file(out, force: bool = False, inputs=()) -> Path:
         Empty path, an existing folder, or an existing file that may not be replaced (without
         ``force``, or not a model file of seds-casadi).
     """
-    if out is None or (isinstance(out, str) and not out.strip()):
-        raise InputError(f"output file: expected a file path, got {out!r}")
-    path, shown = Path(os.path.abspath(out)), Path(out)
-    _refuse_inputs_inside(path, shown, inputs)
+    path, shown = _output_path(out, "output file", inputs)
     if path.is_dir():
         raise InputError(f"output file {shown}: expected a file, got an existing folder")
     if path.exists():
@@ -233,6 +244,12 @@ class OutputFile:
             raise InputError(f"output file {self.shown}: cannot create its folder "
                              f"({exc.strerror})") from None
         self.path = parent / f".{self.out.name}-{secrets.token_hex(4)}.part"
+        try:  # a place that cannot be written is refused now, before any work
+            os.close(os.open(self.path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o666))
+        except OSError as exc:
+            _remove_empty(self._created)
+            raise InputError(f"output file {self.shown}: cannot write there ({exc.strerror})") \
+                from None
         return self
 
     def __exit__(self, exc_type, exc, tb) -> bool:

@@ -22,6 +22,8 @@ SIMULATE_MARKERS = ("simulate.json",)
 
 
 def _starts(args, model, demos) -> np.ndarray:
+    from ..simulate.rollout import start_problem
+
     d = model.n_dims
     rows = []
     for i, values in enumerate(args.start or []):
@@ -34,7 +36,13 @@ def _starts(args, model, demos) -> np.ndarray:
     if not rows:
         raise InputError("expected at least one start: --start X1 .. Xd (repeatable) or --data "
                          "(each demo's first point)")
-    return np.array(rows, float)
+    starts = np.array(rows, float)
+    bad = start_problem(model.velocity, starts)
+    if bad is not None:
+        n = len(args.start or [])
+        where = f"--start #{bad[0] + 1}" if bad[0] < n else f"--data {args.data}: demo {bad[0] - n}"
+        raise InputError(f"{where}: {bad[1]}")
+    return starts
 
 
 def _inputs(args):
@@ -92,11 +100,12 @@ def summary_record(args, starts, result) -> dict:
 def cmd_simulate(args, log) -> int:
     """``seds-casadi simulate MODEL.json --start X.. [--push T:DX,..] [--target-path FILE] --out DIR``."""
     from ..simulate.rollout import rollout
+    from .inputs import data_files
     from .rollout_figure import figure_rollouts
     from .rundir import RunFolder
 
-    with RunFolder(args.out, args.force, markers=SIMULATE_MARKERS,
-                   inputs=[args.model, *([args.target_path] if args.target_path else [])]) as run:
+    inputs = data_files(args.model, args.data) + ([args.target_path] if args.target_path else [])
+    with RunFolder(args.out, args.force, markers=SIMULATE_MARKERS, inputs=inputs) as run:
         with stage("input"):
             model, starts, demos, target, pushes = _inputs(args)
             result = rollout(model, starts, attractor=target, pushes=pushes,

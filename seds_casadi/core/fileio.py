@@ -1,10 +1,115 @@
-"""Atomic file writes and strict text reads: a crash or an error never leaves half a file behind."""
+"""Atomic file writes and bounded, strict reads: a crash or an error never leaves half a file
+behind, and no input file is read past its size limit (:data:`READ_LIMITS`)."""
 
 from __future__ import annotations
 
 import json
 import os
+import stat
 from pathlib import Path
+
+MiB = 1 << 20
+READ_LIMITS = {
+    "problem file": 1 * MiB,
+    "model file": 64 * MiB,
+    "YAML model": 16 * MiB,
+    "text model": 64 * MiB,
+    ".mat model": 256 * MiB,
+    "csv file": 512 * MiB,
+    "npz file": 1024 * MiB,
+    "target path CSV": 64 * MiB,
+}
+"""The largest file, in bytes, read of each kind (an npz archive: also its arrays unpacked).
+Far above any real model or demo set, low enough that a wrong path (a disk image, a log)
+is refused in a line instead of filling the memory."""
+DEFAULT_READ_LIMIT = 64 * MiB
+
+
+def read_limit(kind: str) -> int:
+    """The size limit, in bytes, of a file of ``kind`` (:data:`READ_LIMITS`)."""
+    return READ_LIMITS.get(kind, DEFAULT_READ_LIMIT)
+
+
+def path_problem(path) -> str | None:
+    """What makes ``path`` unusable as a file name (a NUL or another control character), or ``None``."""
+    text = os.fspath(path)
+    if isinstance(text, bytes):
+        text = text.decode("utf-8", "replace")
+    for i, char in enumerate(text):
+        if ord(char) < 32 or ord(char) == 127:
+            return f"a control character {char!r} at position {i}"
+    return None
+
+
+def check_path_text(path, what: str, error=None) -> None:
+    """Refuse a path holding a NUL or another control character, naming ``what`` it is."""
+    problem = path_problem(path)
+    if problem is not None:
+        if error is None:
+            from .exceptions import InputError as error
+        raise error(f"{what} {os.fspath(path)!r}: expected a path without control characters, "
+                    f"got {problem}")
+
+
+_FILE_TYPES = ((stat.S_ISDIR, "a folder"), (stat.S_ISCHR, "a character device"),
+               (stat.S_ISBLK, "a block device"), (stat.S_ISFIFO, "a named pipe"),
+               (stat.S_ISSOCK, "a socket"))
+
+
+def check_input_file(path, kind: str, error=None, limit: int | None = None) -> int:
+    """Check that ``path`` is a readable regular file within the size limit; return its size.
+
+    Parameters
+    ----------
+    path : str or Path
+    kind : str
+        What the file is (``"problem file"``, ``"npz file"``, ...): the message and the limit.
+    error : type, optional
+        The :class:`~seds_casadi.core.exceptions.InputError` subclass raised.
+    limit : int, optional
+        Bytes (default :func:`read_limit` of ``kind``).
+
+    Raises
+    ------
+    InputError
+        A control character in the path, a missing file, a folder, a device, a pipe or a socket,
+        or a file over the limit.
+    """
+    if error is None:
+        from .exceptions import InputError as error
+    check_path_text(path, kind, error)
+    limit = read_limit(kind) if limit is None else limit
+    try:
+        info = os.stat(path)
+    except OSError as exc:
+        raise error(f"{path}: cannot read {kind} ({exc.strerror})") from None
+    for test, name in _FILE_TYPES:
+        if test(info.st_mode):
+            raise error(f"{path}: expected a {kind} (a regular file), got {name}")
+    if info.st_size > limit:
+        raise error(f"{path}: expected a {kind} of at most {_size(limit)}, got {_size(info.st_size)}")
+    return info.st_size
+
+
+def read_bounded(path, kind: str, error=None, limit: int | None = None) -> bytes:
+    """The bytes of ``path`` after :func:`check_input_file`, never more than the limit (a file
+    that grows, or claims size 0 as in /proc, is still cut off)."""
+    if error is None:
+        from .exceptions import InputError as error
+    limit = read_limit(kind) if limit is None else limit
+    check_input_file(path, kind, error, limit)
+    try:
+        with open(path, "rb") as fh:
+            raw = fh.read(limit + 1)
+    except OSError as exc:
+        raise error(f"{path}: cannot read {kind} ({exc.strerror})") from None
+    if len(raw) > limit:
+        raise error(f"{path}: expected a {kind} of at most {_size(limit)}, got more")
+    return raw
+
+
+def _size(n: int) -> str:
+    return f"{n / MiB:.4g} MiB" if n >= MiB else f"{n} bytes"
 
 
 def write_text_atomic(path, text: str | bytes) -> Path:
@@ -26,7 +131,7 @@ def read_utf8(path: Path, kind: str, error=None) -> str:
     """The text of ``path``; an unreadable or non-UTF-8 file raises ``error`` (an
     :class:`~seds_casadi.core.exceptions.InputError` class) naming the file and the first bad byte.
 
-    A leading byte-order mark is dropped.
+    A leading byte-order mark is dropped; the file is read as :func:`read_bounded` does.
 
     Parameters
     ----------
@@ -38,10 +143,7 @@ def read_utf8(path: Path, kind: str, error=None) -> str:
     """
     if error is None:
         from .exceptions import InputError as error
-    try:
-        raw = Path(path).read_bytes()
-    except OSError as exc:
-        raise error(f"{path}: cannot read {kind} ({exc.strerror})") from None
+    raw = read_bounded(path, kind, error)
     try:
         return raw.decode("utf-8-sig")
     except UnicodeDecodeError as exc:

@@ -224,6 +224,62 @@ def check_samples(X, Xd, attractor=None) -> tuple[np.ndarray, np.ndarray, np.nda
     return X, Xd, attractor
 
 
+DEGENERATE_SPREAD = 1e-9
+"""Positions or velocities whose spread (root of the summed variances) is at most this times
+their root-mean-square size carry no information for a fit: relative, so units do not matter."""
+
+
+def degenerate_problem(X: np.ndarray, Xd: np.ndarray, n_components: int | None = None) -> str | None:
+    """What makes pooled samples unusable for a fit, found before EM, or ``None``.
+
+    Each test is relative to the data's own size (the same demos in other units pass or fail
+    alike), except the overflow test, which is the double range itself.
+
+    Parameters
+    ----------
+    X, Xd : ndarray, shape (n_samples, n_dims)
+        Finite positions and velocities.
+    n_components : int, optional
+        ``K``: as many distinct samples are needed.
+
+    Returns
+    -------
+    str or None
+        ``"what: expected X, got Y; what to do"``.
+    """
+    for name, A in (("positions", X), ("velocities", Xd)):
+        with np.errstate(over="ignore", invalid="ignore"):
+            squares = np.sum(np.square(A - A.mean(axis=0))) + np.sum(np.square(A))
+        if not np.isfinite(squares):
+            return (f"{name}: expected values whose squares are finite doubles (below about 1e150), "
+                    f"got values up to {np.max(np.abs(A)):.3g}; rescale the data (other units)")
+    for name, A, hint in (("velocities", Xd, "demos must move; record a motion that slows "
+                           "down to the target, or give time stamps"),
+                          ("positions", X, "demos must move through space")):
+        problem = _spread_problem(name, A, hint)
+        if problem is not None:
+            return problem
+    if n_components is not None:
+        distinct = len(np.unique(np.hstack([X, Xd]), axis=0))
+        if distinct < n_components:
+            return (f"samples: expected at least K = {n_components} distinct samples for "
+                    f"{n_components} components, got {distinct}; use a smaller K or more data")
+    return None
+
+
+def _spread_problem(name: str, A: np.ndarray, hint: str) -> str | None:
+    """All zero, or one value repeated (spread <= DEGENERATE_SPREAD times the size)."""
+    size = float(np.sqrt(np.mean(np.sum(A * A, axis=1))))
+    spread = float(np.sqrt(np.sum(np.var(A, axis=0))))
+    if size == 0.0:
+        return f"{name}: expected {name} that are not all zero, got all zero; {hint}"
+    if spread <= DEGENERATE_SPREAD * size:
+        value = np.array2string(A.mean(axis=0), precision=3)
+        return (f"{name}: expected {name} that vary (the fit needs their covariance), got "
+                f"{value} at every sample (spread {spread / size:.1g} of their size); {hint}")
+    return None
+
+
 # ---------------------------------------------------------------------- target
 def resolve_target(target, demos: list[Demo]):
     """The given target, or the mean of the demos' last points (dims checked by Demos)."""
@@ -243,11 +299,12 @@ def _extent(X: np.ndarray) -> float:
 def warn_far_endpoints(demos: Demos, given: bool, source: str) -> None:
     """Warn (:class:`DataWarning`) when a demo ends farther than ``ENDPOINT_SPREAD_REL`` of
     the data extent from the target, saying which target is used and how to set it."""
-    extent = _extent(demos.X)
-    ends = np.array([demo.positions[-1] for demo in demos.demos])
-    dist = np.linalg.norm(ends - demos.target, axis=1)
+    with np.errstate(over="ignore", invalid="ignore"):  # overflow: degenerate_problem says it
+        extent = _extent(demos.X)
+        ends = np.array([demo.positions[-1] for demo in demos.demos])
+        dist = np.linalg.norm(ends - demos.target, axis=1)
     far = np.flatnonzero(dist > ENDPOINT_SPREAD_REL * extent)
-    if extent == 0 or not far.size:
+    if extent == 0 or not np.isfinite(extent) or not far.size:
         return
     used = "given" if given else "the mean of the demos' end points"
     warnings.warn(

@@ -23,7 +23,7 @@ import numpy as np
 
 from ..core.checks import as_array
 from ..core.exceptions import InputError
-from ..core.fileio import read_utf8
+from ..core.fileio import check_input_file, read_limit, read_utf8
 from .demos import Demo, Demos, resolve_target, warn_far_endpoints
 
 NPZ_ALIASES = {"attractor": "target", "goal": "target", "xi_star": "target"}
@@ -62,6 +62,7 @@ def _describe_non_npz(head: bytes) -> str:
 
 
 def _open_npz(path: Path):
+    check_input_file(path, "npz file")
     try:
         with path.open("rb") as fh:
             head = fh.read(16)
@@ -70,9 +71,21 @@ def _open_npz(path: Path):
     if not head.startswith(ZIP_MAGIC):
         raise InputError(f"{path}: expected an .npz archive (numpy.savez), got {_describe_non_npz(head)}")
     try:
-        return np.load(path, allow_pickle=False)
+        archive = np.load(path, allow_pickle=False)
     except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
         raise InputError(f"{path}: cannot read npz archive ({exc})") from None
+    _check_unpacked_size(archive, path)
+    return archive
+
+
+def _check_unpacked_size(archive, path: Path) -> None:
+    """Refuse an archive whose arrays unpack past the npz limit (a zip bomb is small on disk)."""
+    limit = read_limit("npz file")
+    unpacked = sum(info.file_size for info in archive.zip.infolist())
+    if unpacked > limit:
+        archive.close()
+        raise InputError(f"{path}: expected arrays of at most {limit >> 20} MiB unpacked, got "
+                         f"{unpacked >> 20} MiB")
 
 
 def _npz_array(archive, key: str, path: Path) -> np.ndarray:

@@ -11,7 +11,7 @@ import numpy as np
 from ..core.checks import as_array, check_positive_int
 from ..core.exceptions import InputError
 from ..core.params import Options, Real, check
-from ..data.demos import check_samples
+from ..data.demos import check_samples, degenerate_problem
 from ..model.gmm import GMM
 from ..model.lyapunov import (
     check_metric,
@@ -71,6 +71,9 @@ def fit_em(X, Xd, n_components: int, attractor=None, random_state: int | None = 
         raise InputError(f"Expected n_components <= n_samples ({n}), got {n_components}")
     if n < 2:
         raise InputError(f"Expected at least 2 samples, got {n}")
+    problem = degenerate_problem(X, Xd, n_components)
+    if problem is not None:
+        raise InputError(problem)
     Z = np.hstack([X, Xd])
     # Scale columns to unit variance for EM's numerics, then map back.
     scale = Z.std(axis=0)

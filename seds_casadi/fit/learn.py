@@ -7,7 +7,7 @@ from pathlib import Path
 
 from ..core.exceptions import InputError
 from ..core.log import quiet
-from ..data.demos import Demos
+from ..data.demos import Demos, check_samples, degenerate_problem
 from ..model.gmm import GMM
 from ..verification.certificate import is_certified
 from .config import ROLLOUT, ROLLOUT_START, FitConfig
@@ -45,8 +45,13 @@ def learn(X, Xd, attractor, config: FitConfig, *, log=quiet, log_dir: Path | Non
     Raises
     ------
     InputError
+        Degenerate samples (:func:`~seds_casadi.data.demos.degenerate_problem`);
         ``select = "validation"`` without demos, with a warm start, or with fewer than 2 demos.
     """
+    X, Xd, _ = check_samples(X, Xd)
+    problem = degenerate_problem(X, Xd)  # bad input, before EM and every start
+    if problem is not None:
+        raise InputError(problem)
     if config.objective == ROLLOUT:
         return _fit_rollout(X, Xd, attractor, config, log, log_dir, init_model, demos)
     if config.select == "validation" and init_model is None:

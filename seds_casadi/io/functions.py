@@ -9,7 +9,6 @@ Generated C is :mod:`seds_casadi.io.codegen`.
 from __future__ import annotations
 
 import os
-import re
 from pathlib import Path
 
 import casadi as ca
@@ -17,17 +16,7 @@ import casadi as ca
 from ..core.exceptions import InputError
 from ..model.gmm import GMM
 from ..nlp.gmr import gmr_expression
-
-NAME_PATTERN = re.compile(r"[A-Za-z][A-Za-z0-9_]{0,62}")
-"""Function names: C identifiers (they name the generated C symbols), at most 63 characters."""
-
-
-def check_name(name: str) -> str:
-    """``name`` if it is a valid Function (and C symbol) name, else :class:`InputError`."""
-    if not isinstance(name, str) or not NAME_PATTERN.fullmatch(name):
-        raise InputError(f"Expected a name of letters, digits and '_' starting with a letter "
-                         f"(at most 63 characters), got {name!r}")
-    return name
+from .cnames import NAME_PATTERN, check_name  # noqa: F401  (the name rule, re-exported)
 
 
 def _model_expression(model: GMM):

@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from ..core.exceptions import InputError
-from ..core.fileio import jsonable, write_text_atomic
+from ..core.fileio import check_input_file, jsonable, read_utf8, write_text_atomic
 from ..model.gmm import GMM, SYMMETRY_TOL
 from ..model.joint import is_positive_definite, joint_covariance, velocity_epsilon
 
@@ -153,6 +153,7 @@ def read_mat(path, target=None) -> GMM:
     from scipy.io.matlab import MatReadError
 
     path = Path(path)
+    check_input_file(path, ".mat model")
     try:
         data = scipy.io.loadmat(str(path), squeeze_me=False)
     except NotImplementedError:  # scipy's answer to a v7.3 (HDF5) file
@@ -197,10 +198,7 @@ def read_text(path, target=None) -> GMM:
         Where the library frame's origin goes (default: the origin).
     """
     path = Path(path)
-    try:
-        tokens = path.read_text().split()
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"{path}: cannot read the text model ({exc})") from None
+    tokens = read_utf8(path, "text model").split()
     try:
         D, K = int(tokens[0]), int(tokens[1])
     except (IndexError, ValueError):
@@ -289,17 +287,50 @@ def read_yaml(path) -> GMM:
         raise InputError(f"{path}: {exc}") from None
 
 
+YAML_MAX_NODES = 500_000
+"""The most YAML nodes (scalars, lists, mappings) a model file may hold: a K = 50, d = 30 model
+has about 200,000 numbers."""
+
+
+def load_yaml_strict(text: str, path) -> object:
+    """``yaml.safe_load`` without aliases (``*name``) and with at most :data:`YAML_MAX_NODES`
+    nodes: a model file needs neither, and aliases of aliases expand a 1 KB file to 10^9 numbers."""
+    import yaml
+
+    class Loader(yaml.SafeLoader):
+        nodes = 0
+
+        def compose_node(self, parent, index):
+            event = self.peek_event()
+            if isinstance(event, yaml.AliasEvent):
+                raise InputError(f"{path}: line {event.start_mark.line + 1}: expected plain YAML "
+                                 f"values, got the alias *{event.anchor} (aliases are not "
+                                 "accepted in a model file)")
+            Loader.nodes += 1
+            if Loader.nodes > YAML_MAX_NODES:
+                raise InputError(f"{path}: line {event.start_mark.line + 1}: expected at most "
+                                 f"{YAML_MAX_NODES} YAML values in a model file, got more")
+            return super().compose_node(parent, index)
+
+    loader = Loader(text)
+    try:
+        return loader.get_single_data()
+    finally:
+        loader.dispose()
+
+
 def _yaml_mapping(path: Path) -> dict:
     """The parsed YAML model, its field names and format checked."""
     import yaml
 
+    text = read_utf8(path, "YAML model")
     try:
-        data = yaml.safe_load(path.read_text())
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"{path}: cannot read the YAML model ({exc})") from None
+        data = load_yaml_strict(text, path)
     except yaml.YAMLError as exc:
         raise InputError(f"{path}: expected YAML, got a syntax error ({' '.join(str(exc).split())})") \
             from None
+    except RecursionError:
+        raise InputError(f"{path}: expected a YAML model, got values nested too deeply") from None
     if not isinstance(data, dict):
         raise InputError(f"{path}: expected a YAML mapping, got {type(data).__name__}")
     missing = [k for k in YAML_REQUIRED if k not in data]

@@ -11,13 +11,14 @@ received.  The fit's options are checked by the same constraints as
 from __future__ import annotations
 
 import difflib
+import re
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from ..core.exceptions import InputError, ProblemFileError
-from ..core.fileio import read_utf8
+from ..core.fileio import check_path_text, read_utf8
 from ..core.params import (
     Boolean,
     Integer,
@@ -29,7 +30,7 @@ from ..core.params import (
     accepts,
     expected_text,
 )
-from ..data.demos import Demos
+from ..data.demos import Demos, degenerate_problem
 from ..data.files import load_csv, load_npz
 from ..data.lasa import load_lasa
 from ..data.preprocess import VELOCITY_METHODS, preprocess
@@ -178,6 +179,7 @@ def parse_problem(path) -> ProblemSpec:
 def _read_sections(path: Path) -> dict[str, dict]:
     """The file's tables as ``{"section" or "section.sub": {key: value}}``, every name known."""
     text = read_utf8(path, "problem file", ProblemFileError)
+    check_key_sizes(text, path)
     try:
         raw = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
@@ -193,6 +195,57 @@ def _read_sections(path: Path) -> dict[str, dict]:
                 f"expected one of {', '.join('[' + s + ']' for s in SCHEMA)}"
             )
     return sections
+
+
+MAX_KEY_PARTS = 8
+"""The most dotted parts of one TOML key or table header (``[data.preprocess]`` has 2)."""
+MAX_KEY_LENGTH = 200
+"""The most characters of one TOML key or table header."""
+_DOTTED_CHAIN = re.compile(r"(?:(?:[A-Za-z0-9_-]+|\"[^\"\n]*\"|'[^'\n]*')[ \t]*\.[ \t]*)"
+                           f"{{{MAX_KEY_PARTS}}}")
+
+
+def check_key_sizes(text: str, path) -> None:
+    """Refuse a key of more than :data:`MAX_KEY_PARTS` dotted parts or :data:`MAX_KEY_LENGTH`
+    characters before parsing: the TOML parser's time and memory grow fast with them (50,000
+    parts exhaust it), and no key of the schema comes near.
+
+    Dotted chains are looked for anywhere (inline tables too); lengths on the lines that start
+    with a key or a ``[header]``, outside multi-line strings.
+    """
+    chain = _DOTTED_CHAIN.search(text)
+    if chain is not None:
+        number = text.count("\n", 0, chain.start()) + 1
+        raise ProblemFileError(f"{path}: line {number}: expected a key of at most {MAX_KEY_PARTS} "
+                               f"dotted parts, got more ({chain.group(0)[:40]!r}...)")
+    in_string = None
+    for number, line in enumerate(text.splitlines(), start=1):
+        if in_string:
+            in_string = None if in_string in line else in_string
+            continue
+        key = _line_key(line)
+        if key is not None and len(key) > MAX_KEY_LENGTH:
+            raise ProblemFileError(f"{path}: line {number}: expected a key of at most "
+                                   f"{MAX_KEY_LENGTH} characters, got {len(key)}")
+        in_string = _opens_multiline(line)
+
+
+def _line_key(line: str) -> str | None:
+    """The key or table header a TOML line starts with, or ``None``."""
+    stripped = line.strip()
+    if stripped.startswith("["):
+        return stripped.lstrip("[").split("]")[0].strip()
+    if "=" in stripped and not stripped.startswith("#"):
+        return stripped.split("=", 1)[0].strip()
+    return None
+
+
+def _opens_multiline(line: str) -> str | None:
+    """The delimiter of a multi-line string the line leaves open, or ``None``."""
+    for quote in ('"""', "'''"):
+        if line.count(quote) % 2 == 1:
+            return quote
+    return None
 
 
 def _flatten(table: dict, prefix: str, out: dict, path: Path) -> None:
@@ -255,6 +308,9 @@ def _check_data_source(spec: ProblemSpec) -> None:
         raise ProblemFileError(f"{path}: [data] source: expected 'lasa', 'npz' or 'csv', got nothing")
     if data["source"] == "lasa" and not data["shape"]:
         raise ProblemFileError(f"{path}: [data] shape: expected a LASA shape name for source 'lasa'")
+    for section, key in (("data", "path"), ("model", "init")):
+        if spec[section][key]:
+            check_path_text(spec[section][key], f"{path}: [{section}] {key}", ProblemFileError)
     if data["source"] in ("npz", "csv") and not data["path"]:
         raise ProblemFileError(
             f"{path}: [data] path: expected a file path for source {data['source']!r}"
@@ -377,4 +433,12 @@ def load_problem_data(spec: ProblemSpec) -> Demos:
     if k is not None and k > demos.n_samples:
         raise ProblemFileError(f"{spec.path}: [model] {key}: expected K at most the {demos.n_samples} "
                                f"samples of the data, got {k}")
+    problem = degenerate_problem(demos.X, demos.Xd, k)
+    if problem is not None:
+        raise ProblemFileError(f"{spec.path}: [data] {_data_name(spec)}: {problem}")
     return demos
+
+
+def _data_name(spec: ProblemSpec) -> str:
+    d = spec["data"]
+    return f"shape {d['shape']!r}" if d["source"] == "lasa" else f"path {d['path']!r}"

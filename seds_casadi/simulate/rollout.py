@@ -144,11 +144,40 @@ def rollout(field, starts, *, attractor, dt: float | None = None, max_time: floa
     starts = as_array("starts", starts, 2, "(n_starts, n_dims)")
     if starts.shape[0] == 0:
         raise InputError("Expected at least one start, got starts with shape (0, d)")
+    bad = start_problem(f, starts)
+    if bad is not None:
+        raise InputError(f"start {bad[0]}: {bad[1]}")
     plan = _make_plan(f, starts, attractor, dt, max_time, tol, divergence_factor, perturbation,
                       pushes, max_speed, feed_forward, settle_time, stop, method)
     if method == "euler":
         return _euler(plan, starts, max(int(record_every), 1))
     return ivp_rollout(plan, starts, ivp_method)
+
+
+def start_problem(field, starts: np.ndarray) -> tuple[int, str] | None:
+    """The first start a rollout cannot begin from and why, or ``None``.
+
+    A start must be finite, its squared norm too (distances, tolerances and the divergence
+    radius are computed from it), and the field's velocity there must be finite.
+
+    Parameters
+    ----------
+    field : callable
+        ``(n, d) -> (n, d)`` velocities.
+    starts : ndarray, shape (n_starts, n_dims)
+    """
+    with np.errstate(all="ignore"):
+        squares = np.sum(starts * starts, axis=1)
+        velocity = np.asarray(field(starts), dtype=float) if np.all(np.isfinite(squares)) else None
+    for i, start in enumerate(starts):
+        if not np.isfinite(squares[i]):
+            return i, (f"expected a start whose squared norm is a finite double, got "
+                       f"{np.array2string(start, precision=3)}; rescale the data (other units)")
+        if not np.all(np.isfinite(velocity[i])):
+            return i, (f"expected a start where the field's velocity is finite, got "
+                       f"{np.array2string(velocity[i], precision=3)} at "
+                       f"{np.array2string(start, precision=3)}")
+    return None
 
 
 def _check_settings(dt, max_time, tol, divergence_factor, max_speed, settle_time, stop, method):

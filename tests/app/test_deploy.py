@@ -99,7 +99,7 @@ def test_export_of_a_bad_model_or_name_exits_3_and_writes_nothing(tmp_path, caps
     random_certified(1, 2).save(tmp_path / "ok.json")
     assert main(["export", str(tmp_path / "ok.json"), "--format", "c", "--out", str(out),
                  "--name", "9lives"]) == 3
-    assert "Expected a name of letters" in one_error_line(capsys)
+    assert "--name: expected a C identifier" in one_error_line(capsys)
     assert not out.exists()
 
 

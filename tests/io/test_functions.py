@@ -84,7 +84,7 @@ def test_casadi_files_round_trip(tmp_path):
 
 
 def test_bad_names_and_files_are_refused(tmp_path):
-    with pytest.raises(InputError, match="Expected a name of letters"):
+    with pytest.raises(InputError, match="name: expected a C identifier"):
         velocity_function(random_certified(1, 1), "1abc")
     bad = tmp_path / "bad.casadi"
     bad.write_text("not a function")
