@@ -73,7 +73,7 @@ def preprocess(demos: Demos, subsample: int = 1, trim_speed: float | None = None
                    order, motion_order)
     out, accs = [], []
     for i, demo in enumerate(demos.demos):
-        demo, acc = _preprocess_demo(demo, steps, f"Demo {i} of {demos.name!r}", demos.target)
+        demo, acc = _preprocess_demo(demo, steps, f"demo {i} of {demos.name!r}", demos.target)
         out.append(demo)
         accs.append(acc)
     result = Demos(tuple(out), demos.target, demos.name, dict(demos.meta))
@@ -103,11 +103,16 @@ def _preprocess_demo(demo: Demo, steps: _Steps, label: str, target) -> tuple[Dem
            else demo.velocities)
     every = steps.subsample
     pos, vel, t, acc = demo.positions[::every], demo.velocities[::every], demo.times[::every], acc[::every]
+    if len(pos) < 2:
+        raise InputError(f"{label}: subsample = {every}: expected a step that keeps at least 2 of "
+                         f"its {len(demo.positions)} samples, got {len(pos)} kept")
     if steps.trim_speed is not None:
-        moving = np.flatnonzero(np.linalg.norm(vel, axis=1) >= steps.trim_speed)
+        speed = np.linalg.norm(vel, axis=1)
+        moving = np.flatnonzero(speed >= steps.trim_speed)
         if moving.size < 2:
-            raise InputError(f"{label} has fewer than 2 samples faster than "
-                             f"trim_speed={steps.trim_speed}")
+            raise InputError(f"{label}: trim_speed = {steps.trim_speed:g}: expected at least 2 "
+                             f"samples at least this fast, got {moving.size} (the fastest moves at "
+                             f"{speed.max():.3g})")
         sl = slice(moving[0], moving[-1] + 1)
         pos, vel, t, acc = pos[sl], vel[sl], t[sl], acc[sl]
     if steps.shift_to_target:

@@ -17,6 +17,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from ..core.exceptions import InputError, ProblemFileError
 from ..core.fileio import check_path_text, read_utf8
 from ..core.params import (
@@ -322,6 +324,12 @@ def _check_solver_sections(spec: ProblemSpec) -> None:
     for section in PASSTHROUGH:
         if spec[section] and not solver.startswith(section.split(".")[1]):
             raise ProblemFileError(f"{spec.path}: [{section}] is given but [solver] name is {solver!r}")
+        if spec[section]:  # the solver's own option list, before any data or build
+            from ..nlp.solver_options import solver_option_problems
+
+            found = solver_option_problems(solver, spec[section])
+            if found is not None:
+                raise ProblemFileError(f"{spec.path}: [{section}] {found[0]}: {found[1]}")
     if spec["objective"]["kind"] == "em" and any(
             k in spec.raw_sections for k in ("constraints", "solver", *PASSTHROUGH)):
         raise ProblemFileError(
@@ -436,7 +444,23 @@ def load_problem_data(spec: ProblemSpec) -> Demos:
     problem = degenerate_problem(demos.X, demos.Xd, k)
     if problem is not None:
         raise ProblemFileError(f"{spec.path}: [data] {_data_name(spec)}: {problem}")
+    _check_metric_shape(spec, demos.n_dims)
     return demos
+
+
+def _check_metric_shape(spec: ProblemSpec, d: int) -> None:
+    """A given ``[constraints] lyapunov`` matrix must be ``d x d`` like the data (states at order 2)."""
+    given = spec["constraints"]["lyapunov"]
+    if isinstance(given, str) or given is None:
+        return
+    shape = np.shape(given) if _is_rectangular(given) else "ragged rows"
+    if shape != (d, d):
+        raise ProblemFileError(f"{spec.path}: [constraints] lyapunov: expected a {d} x {d} matrix "
+                               f"like the data's {d} dimensions, got {shape}")
+
+
+def _is_rectangular(rows) -> bool:
+    return all(isinstance(r, list) for r in rows) and len({len(r) for r in rows}) <= 1
 
 
 def _data_name(spec: ProblemSpec) -> str:

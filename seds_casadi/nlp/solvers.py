@@ -19,6 +19,7 @@ import numpy as np
 from ..core.exceptions import InputError
 from ..core.status import INFEASIBLE, OPTIMAL, OPTIMAL_INACCURATE, SOLVER_ERROR, USER_LIMIT
 from .settings import HESSIANS
+from .solver_options import check_solver_options
 
 PROGRESS_INTERVAL_S = 1.0  # a long solve logs one line this often (iteration, objective, violation)
 STATUS_TABLE = {  # the solver's return_status -> core.status
@@ -208,6 +209,7 @@ def _merge(defaults: dict, options: dict) -> dict:
 def build_solver(problem, kind: str, options: dict) -> BuiltSolver:
     """An ``nlpsol`` of ``kind`` for a :class:`~seds_casadi.nlp.problem.SEDSProblem`, with the
     iteration recorder and a private log file; the user's ``options`` merged over the defaults."""
+    check_solver_options(kind, options)  # one line naming the option, before the build
     options = dict(options)
     recorder = IterationRecorder(problem.layout.size, problem.lbg.shape[0], problem.nlp["p"].shape[0],
                                  problem.lbg, problem.ubg, problem.minor_rows)
@@ -229,8 +231,10 @@ def build_solver(problem, kind: str, options: dict) -> BuiltSolver:
     try:
         with contextlib.redirect_stdout(banner):
             function = ca.nlpsol("seds_" + kind.replace("-", "_"), plugin, problem.nlp, opts)
-    except RuntimeError as exc:
-        raise InputError(f"Cannot build solver {kind!r} with options {options}: {exc}") from None
+    except RuntimeError as exc:  # what the one-option checks cannot see, e.g. a combination
+        reason = " ".join(str(exc).split("\n")[-1:]).strip()
+        raise InputError(f"solver options {options}: expected options {kind} accepts together, "
+                         f"got {reason}") from None
     built = BuiltSolver(kind, function, recorder, opts, time.perf_counter() - t0, log_file,
                         header=banner.getvalue())
     if log_file is not None:

@@ -19,7 +19,8 @@ BAD_DEMOS = [
     (lambda: Demos((), [0.0]), "at least one demo"),
     (lambda: load_lasa("Angel"), "did you mean 'Angle'"),
     (lambda: preprocess(load_lasa("Angle"), subsample=0), "subsample as an integer >= 1, got 0"),
-    (lambda: preprocess(load_lasa("Angle"), trim_speed=1e9), "fewer than 2 samples"),
+    (lambda: preprocess(load_lasa("Angle"), trim_speed=1e9),
+     r"trim_speed = 1e\+09: expected at least 2 samples at least this fast, got 0"),
 ]
 
 
