@@ -9,6 +9,7 @@ interrupt 130, and anything else is a bug, exit 4, with its traceback written to
 from __future__ import annotations
 
 import contextlib
+import re
 import traceback
 from pathlib import Path
 
@@ -94,7 +95,15 @@ def error_message(exc: BaseException) -> str:
         text = f"internal error, a bug in seds-casadi: {type(exc).__name__}: {exc}"
         log = getattr(exc, "seds_error_log", None)
         return text + (f"; traceback written to {log}" if log else "")
-    return str(exc)
+    return one_style(str(exc))
+
+
+def one_style(message: str) -> str:
+    """A refusal in the command line's style, ``PLACE: expected X, got Y``, on one line: the
+    library's own "Expected ..." (its Python style) is lower-cased after the place that a file
+    reader or a command put in front of it, and line breaks are joined."""
+    message = " ".join(part.strip() for part in message.splitlines() if part.strip())
+    return re.sub(r"(: )Expected\b", r"\1expected", message)
 
 
 def error_record(exc: BaseException) -> dict:

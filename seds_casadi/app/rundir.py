@@ -85,9 +85,11 @@ def _refuse_inputs_inside(path: Path, shown: Path, inputs) -> None:
         if path_problem(item) is not None:
             continue  # refused by name where it is read
         source = Path(os.path.realpath(item))
-        if source == real or real in source.parents:
-            where = "is" if source == real else "holds"
-            raise InputError(f"output {shown}: {where} the input {item}, which replacing it would "
+        if source == real:
+            raise InputError(f"output {shown}: is an input of this command, which writing it would "
+                             "replace; write the output elsewhere")
+        if real in source.parents:
+            raise InputError(f"output {shown}: holds the input {item}, which replacing it would "
                              "delete; write the output elsewhere")
 
 

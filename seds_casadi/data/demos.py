@@ -18,6 +18,22 @@ ENDPOINT_SPREAD_REL = 0.05
 """Warn when a demo ends farther than this fraction of the data extent from the target."""
 
 
+def check_times(t: np.ndarray) -> None:
+    """Refuse time stamps that repeat or go back, naming the first such pair.
+
+    Parameters
+    ----------
+    t : ndarray, shape (n_steps,)
+    """
+    steps = np.diff(t)
+    bad = np.flatnonzero(~(steps > 0))
+    if bad.size:
+        i = int(bad[0])
+        what = "a repeated time stamp" if steps[i] == 0 else "time going back"
+        raise InputError(f"Expected strictly increasing times in a demo, got t[{i}] = {t[i]:g} and "
+                         f"t[{i + 1}] = {t[i + 1]:g} ({what}); drop or fix the duplicate rows")
+
+
 @dataclass(frozen=True)
 class Demo:
     """One demonstration.
@@ -46,8 +62,7 @@ class Demo:
             raise InputError(f"Expected a demo with at least 2 samples, got {pos.shape[0]}")
         if pos.shape[1] < 1:
             raise InputError(f"Expected positions with shape (n_steps, n_dims >= 1), got {pos.shape}")
-        if np.any(np.diff(t) <= 0):
-            raise InputError("Expected strictly increasing times in a demo")
+        check_times(t)
         for name, value in (("positions", pos), ("velocities", vel), ("times", t)):
             object.__setattr__(self, name, value)
 
@@ -71,8 +86,7 @@ class Demo:
             raise InputError(f"Expected times with shape ({pos.shape[0]},), got {t.shape}")
         if pos.shape[0] < 2:
             raise InputError(f"Expected a demo with at least 2 samples, got {pos.shape[0]}")
-        if np.any(np.diff(t) <= 0):
-            raise InputError("Expected strictly increasing times in a demo")
+        check_times(t)
         if smooth_window is None:
             vel = np.gradient(pos, t, axis=0)
         else:

@@ -144,8 +144,9 @@ def load_npz(path, target=None) -> Demos:
         for i in range(count):
             optional = {p: _npz_array(archive, f"{p}_{i}", path) if f"{p}_{i}" in keys else None
                         for p in ("vel", "t")}
+            raw = _npz_array(archive, f"pos_{i}", path)  # names the file itself
             try:
-                pos = as_array(f"pos_{i}", _npz_array(archive, f"pos_{i}", path), 2, "(n_steps, n_dims)")
+                pos = as_array(f"pos_{i}", raw, 2, "(n_steps, n_dims)")
                 demos.append(_make_demo(pos, optional["vel"], optional["t"]))
             except InputError as exc:
                 raise InputError(f"{path}: demo {i}: {exc}") from None

@@ -373,11 +373,10 @@ def import_model(path, target=None) -> GMM:
     if kind is None:
         raise InputError(f"{path}: expected a .mat, .txt, .yaml or .yml file, got suffix "
                          f"{path.suffix or '(none)'!r}")
-    if not path.is_file():
-        raise InputError(f"{path}: no such file")
+    check_input_file(path, {"yaml": "YAML model", "matlab": ".mat model"}.get(kind, "text model"))
     if kind == "yaml":
         if target is not None:
-            raise InputError(f"{path}: --target applies to the SEDS library's layouts (.mat, .txt); "
-                             "a YAML model carries its own attractor")
+            raise InputError(f"{path}: --target: expected no --target for a YAML model, which "
+                             "carries its own attractor (it applies to the library's .mat, .txt)")
         return read_yaml(path)
     return read_mat(path, target) if kind == "matlab" else read_text(path, target)

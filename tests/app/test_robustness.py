@@ -1,15 +1,15 @@
 """The robustness table: bad input never crashes, never exits 1, and never writes anything.
 
 Each row builds one input in a fresh folder and runs the command line in-process.  Every row
-checks the exit code, a pattern for the first stderr line, that no traceback is shown and
-that the folder holds exactly what it held before.
+checks the exit code, a pattern for the one stderr line, its style (:mod:`tests.app.refusals`)
+and that the folder holds exactly what it held before.  The hostile inputs of issue 19 are the
+table of ``tests/app/test_hostile_inputs.py``.
 """
 
 import errno
 import json
 import os
 import pickle
-import re
 from pathlib import Path
 
 import numpy as np
@@ -17,6 +17,7 @@ import pytest
 
 from seds_casadi.app.cli import main
 from seds_casadi.model.zoo import counterexample
+from tests.app.refusals import assert_refused
 from tests.io.test_problem_file import GOOD
 
 NPZ_PROBLEM = """
@@ -209,25 +210,9 @@ ROWS = [
 ]
 
 
-def _tree(folder: Path) -> dict:
-    return {str(p.relative_to(folder)): p.read_bytes() if p.is_file() else None
-            for p in sorted(folder.rglob("*"))}
-
-
 @pytest.mark.parametrize("build, code, pattern", [r[1:] for r in ROWS], ids=[r[0] for r in ROWS])
 def test_bad_input_exits_with_one_line_and_writes_nothing(tmp_path, capsys, build, code, pattern):
-    argv = build(tmp_path)
-    before = _tree(tmp_path)
-    capsys.readouterr()
-    assert main(argv) == code
-    err = capsys.readouterr().err
-    lines = err.strip().splitlines()
-    assert lines, "no message on stderr"
-    assert re.search(pattern, lines[0]), lines[0]
-    assert lines[0].startswith("seds-casadi: error: ")
-    assert len(lines) == 1, err
-    assert "Traceback" not in err
-    assert _tree(tmp_path) == before
+    assert_refused(build(tmp_path), code, pattern, capsys, tmp_path)
 
 
 @pytest.mark.parametrize("command", ["solve", "verify"])

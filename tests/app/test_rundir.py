@@ -50,7 +50,7 @@ def test_an_output_file_may_not_be_its_input(tmp_path):
 
     source = tmp_path / "model.yaml"
     source.write_text("x")
-    with pytest.raises(InputError, match="is the input"):
+    with pytest.raises(InputError, match="is an input of this command"):
         OutputFile(source, force=True, inputs=[source])
     with pytest.raises(InputError, match="holds the input"):
         check_out(tmp_path, force=True, inputs=[source])

@@ -163,5 +163,5 @@ def test_bad_text_and_yaml_are_refused(tmp_path):
                                      "covariances: [[[1.0, -1.0], [-1.0, 1e-3]]]\n")
     with pytest.raises(InputError, match=r"covariances\[0\]\[1\]\[1\]: expected a number, got '1e-3'"):
         import_model(tmp_path / "e.yaml")
-    with pytest.raises(InputError, match="--target applies to the SEDS library's layouts"):
+    with pytest.raises(InputError, match="--target: expected no --target for a YAML model"):
         import_model(tmp_path / "m.yaml", target=[0.0, 0.0])
