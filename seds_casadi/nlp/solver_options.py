@@ -128,8 +128,8 @@ def sqp_option_problem(key: str, value) -> str | None:
     unknown = re.search(r"Unknown option: (\w+)", error)
     if unknown:
         where = "" if unknown.group(1) == key else f" {unknown.group(1)!r} in it"
-        close = re.findall(r'^> "(\w+)"', error, re.M)[:1]
-        hint = f" (did you mean {close[0]!r}?)" if close else ""
+        close = re.findall(r'^> "(\w+)"', error, re.M)[:1] if not where else []
+        hint = f" (did you mean {close[0]!r}?)" if close else ""  # CasADi's guess, top level only
         return f"expected an option of sqpmethod{hint}, got an unknown key{where}"
     cast = re.search(r"Illegal type for \w+: (\w+) cannot be cast to (\w+)", error)
     if cast:

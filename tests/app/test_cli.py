@@ -199,3 +199,12 @@ def test_quiet_silences_progress_lines(tmp_path):
     assert "[seds-casadi]" in loud.stderr
     assert silent.returncode == loud.returncode and "[seds-casadi]" not in silent.stderr
     assert (tmp_path / "b" / "model.json").is_file()
+
+
+@pytest.mark.parametrize("text, number", [("-1e1", True), ("-10", True), ("-1.5", True), ("-.5E-3", True),
+                                          ("-1E+2", True), ("-inf", True), ("-x", False),
+                                          ("--start", False), ("-e1", False)])
+def test_negative_numbers_in_any_float_spelling_are_not_options(text, number):
+    from seds_casadi.app.cli import NEGATIVE_NUMBER
+
+    assert bool(NEGATIVE_NUMBER.match(text)) is number

@@ -189,7 +189,7 @@ OUT_ROWS += [
 ]
 
 READ_ROWS = [
-    ("toml-key-50000-parts", lambda t: _problem(t, GOOD + "[model]\n".join([""]) + "x" + ".x" * 50_000
+    ("toml-key-50000-parts", lambda t: _problem(t, GOOD + "x" + ".x" * 50_000
                                                 + " = 1\n"),
      r"p\.toml: line \d+: expected a key of at most 8 dotted parts, got more"),
     ("toml-inline-deep-key", lambda t: _problem(t, GOOD + "[objective.x]\ny = {" + "a." * 40 + "b = 1}\n"),

@@ -165,3 +165,31 @@ def test_bad_text_and_yaml_are_refused(tmp_path):
         import_model(tmp_path / "e.yaml")
     with pytest.raises(InputError, match="--target: expected no --target for a YAML model"):
         import_model(tmp_path / "m.yaml", target=[0.0, 0.0])
+
+
+def test_yaml_models_have_no_aliases_and_a_node_budget(tmp_path, monkeypatch):
+    from seds_casadi.io import interchange
+
+    model = random_certified(1, 1)
+    path = interchange.write_yaml(model, tmp_path / "m.yaml")
+    assert interchange.read_yaml(path).n_components == 1  # a model file needs neither
+    monkeypatch.setattr(interchange, "YAML_MAX_NODES", 10)
+    with pytest.raises(InputError, match=r"m\.yaml: line \d+: expected at most 10 YAML values in a "
+                                         r"model file, got more"):
+        interchange.read_yaml(path)
+    (tmp_path / "a.yaml").write_text("a: &x [1, 2]\nb: *x\n")
+    with pytest.raises(InputError, match=r"a\.yaml: line 2: expected plain YAML values, got the alias \*x"):
+        interchange.read_yaml(tmp_path / "a.yaml")
+
+
+def test_the_npz_reader_refuses_arrays_that_unpack_past_its_limit(tmp_path, monkeypatch):
+    from seds_casadi.core import fileio
+    from seds_casadi.data.files import load_npz
+
+    t = np.linspace(0, 1, 2000)[:, None]
+    np.savez_compressed(tmp_path / "d.npz", pos_0=np.hstack([t, t]) * 0)  # compresses to ~100 bytes
+    monkeypatch.setitem(fileio.READ_LIMITS, "npz file", 20_000)
+    size = (tmp_path / "d.npz").stat().st_size
+    assert size < 20_000
+    with pytest.raises(InputError, match=r"d\.npz: expected arrays of at most 0 MiB unpacked"):
+        load_npz(tmp_path / "d.npz")

@@ -126,3 +126,28 @@ def test_savgol_velocity_from_a_problem_file(tmp_path):
                           order=2, subsample=10, trim_speed=1.0)
     np.testing.assert_array_equal(demos.Xd, expected.Xd)
     assert not np.array_equal(demos.Xd, preprocess(raw, subsample=10, trim_speed=1.0).Xd)
+
+
+@pytest.mark.parametrize("text, match", [
+    ("a" + ".b" * 8 + " = 1\n", r"line 1: expected a key of at most 8 dotted parts"),
+    ('"q"."r".s.t.u.v.w.x.y = 1\n', r"line 1: expected a key of at most 8 dotted parts"),
+    ("[a.b.c.d.e.f.g.h.i]\n", r"line 1: expected a key of at most 8 dotted parts"),
+    ("x = {a.b.c.d.e.f.g.h.i = 1}\n", r"line 1: expected a key of at most 8 dotted parts"),
+    ("[s]\n" + "k" * 201 + " = 1\n", r"line 2: expected a key of at most 200 characters, got 201"),
+])
+def test_keys_are_bounded_before_parsing(tmp_path, text, match):
+    from seds_casadi.io.problem_file import check_key_sizes
+
+    with pytest.raises(ProblemFileError, match=match):
+        check_key_sizes(text, "p.toml")
+
+
+def test_ordinary_text_is_not_taken_for_a_deep_key():
+    from seds_casadi.io.problem_file import check_key_sizes
+
+    ok = ('a.b.c.d.e.f.g.h = 1\npath = "../../data/demos.v2.npz"\nmargin = 1.5e-3\n'
+          '# see docs/problem_format.md, e.g. [data.preprocess]\nnote = """\n' + "k" * 300 + " = 1\n"
+          '"""\n')
+    check_key_sizes(ok, "p.toml")
+    for path in __import__("pathlib").Path(__file__).resolve().parents[2].glob("problems/**/*.toml"):
+        check_key_sizes(path.read_text(), path)
