@@ -138,6 +138,7 @@ def run_problem(problem_path: Path, out_dir, log=quiet, force: bool = False) -> 
     with RunFolder(out_dir, force, inputs=[problem_path]) as run:
         with stage("input"):
             spec = parse_problem(problem_path)
+            run.add_inputs(problem_inputs(spec))
             demos = load_problem_data(spec)
         kind = spec["objective"]["kind"]
         log(f"data {spec.name!r}: {len(demos.demos)} demos, {demos.n_samples} samples, "
@@ -179,6 +180,13 @@ def run_problem(problem_path: Path, out_dir, log=quiet, force: bool = False) -> 
     return {"status": record["status"], "certified": verification.certified, "exit_code": code,
             "verdict": verification.statement, "accuracy": table,
             "reproduction": reproduction_summary(verification)}
+
+
+def problem_inputs(spec: ProblemSpec) -> list:
+    """The files a problem file names (its data and initial model), relative to its folder."""
+    names = [spec["data"]["path"] if spec["data"]["source"] != "lasa" else None,
+             spec["model"]["init"]]
+    return [spec.path.parent / name for name in names if name]
 
 
 def reproduction_summary(verification) -> str:

@@ -115,6 +115,10 @@ class RunFolder:
         self.path: Path | None = None
         self._created: list[Path] = []
 
+    def add_inputs(self, inputs) -> None:
+        """Refuse inputs found after the start (the data a problem file names) inside ``out``."""
+        _refuse_inputs_inside(self.out, self.shown, inputs)
+
     def __enter__(self) -> RunFolder:
         parent = self.out.parent
         self._created = [p for p in (parent, *parent.parents) if not p.exists()]

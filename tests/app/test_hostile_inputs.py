@@ -355,12 +355,22 @@ def test_repair_out_dot_in_the_model_folder_never_overwrites_it(tmp_path, capsys
         assert "model.json" in line
 
 
-@pytest.mark.parametrize("name", ["d.npz", "p.toml"])
-def test_solve_out_dot_beside_its_inputs_is_refused(tmp_path, capsys, monkeypatch, name):
+def test_solve_out_dot_beside_its_inputs_is_refused(tmp_path, capsys, monkeypatch):
     (tmp_path / "p.toml").write_text(GOOD)
-    np.savez(tmp_path / "d.npz", pos_0=_line())
     monkeypatch.chdir(tmp_path)
-    assert_refused(["solve", "p.toml", "--out", ".", "--force"], 3, r"output \.: holds the input",
+    assert_refused(["solve", "p.toml", "--out", ".", "--force"], 3, r"output \.: holds the input p\.toml",
+                   capsys, tmp_path)
+
+
+def test_force_never_replaces_a_run_folder_that_holds_the_problem_data(tmp_path, capsys):
+    """The data file a problem names is an input too, though only the problem file names it."""
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "solve.json").write_text("{}")  # a run folder of the tool: --force may replace it ...
+    np.savez(run / "d.npz", pos_0=_line(), pos_1=_line() * 0.9)  # ... but it holds the data
+    (tmp_path / "p.toml").write_text(NPZ_PROBLEM.replace('"d.npz"', '"run/d.npz"'))
+    assert_refused(["solve", str(tmp_path / "p.toml"), "--out", str(run), "--force"], 3,
+                   r"output .*run: holds the input .*d\.npz, which replacing it would delete",
                    capsys, tmp_path)
 
 

@@ -54,5 +54,5 @@ def test_em_bad_inputs():
     with pytest.raises(InputError, match="at least 2 samples"):
         fit_em(X[:1], X[:1], 1)
     with pytest.raises(InputError, match="margin as a finite number >= 0"):
-        stabilize(fit_em(np.random.default_rng(0).normal(size=(9, 2)), X[:1].repeat(9, 0), 1),
-                  margin=-1.0)
+        Z = np.random.default_rng(0).normal(size=(9, 2))
+        stabilize(fit_em(Z, -Z, 1), margin=-1.0)
