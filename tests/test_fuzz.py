@@ -355,8 +355,8 @@ def test_fuzzed_degenerate_demos_are_refused_before_em_or_fitted(data):
         with _warnings.catch_warnings():
             _warnings.simplefilter("ignore")
             model = fit_em(X, Xd, k)
-    except InputError as exc:
-        assert problem is None or str(exc) == problem
+    except InputError as exc:  # degenerate, or K above the number of samples (checked first)
+        assert str(exc) == problem or k > len(X), (str(exc), problem)
         return
     assert problem is None
     assert np.all(np.isfinite(model.means)) and np.all(np.isfinite(model.covariances))

@@ -203,8 +203,13 @@ MAX_KEY_PARTS = 8
 """The most dotted parts of one TOML key or table header (``[data.preprocess]`` has 2)."""
 MAX_KEY_LENGTH = 200
 """The most characters of one TOML key or table header."""
-_DOTTED_CHAIN = re.compile(r"(?:(?:[A-Za-z0-9_-]+|\"[^\"\n]*\"|'[^'\n]*')[ \t]*\.[ \t]*)"
-                           f"{{{MAX_KEY_PARTS}}}")
+_DOTTED_CHAIN = re.compile(r"(?<![A-Za-z0-9_\"'-])(?:(?:[A-Za-z0-9_-]++|\"[^\"\n]*+\"|'[^'\n]*+')"
+                           r"[ \t]*+\.[ \t]*+)" f"{{{MAX_KEY_PARTS}}}")
+"""MAX_KEY_PARTS dotted parts and more.  Linear time: a chain starts only where no key
+character precedes it, and no part gives back what it matched (a 60,000-character value
+made the naive pattern take a minute)."""
+_STRING = re.compile(r"\"(?:[^\"\\\n]|\\.)*+\"|'[^'\n]*+'")
+"""One-line TOML strings, emptied before keys are looked for."""
 
 
 def check_key_sizes(text: str, path) -> None:
@@ -215,9 +220,10 @@ def check_key_sizes(text: str, path) -> None:
     Dotted chains are looked for anywhere (inline tables too); lengths on the lines that start
     with a key or a ``[header]``, outside multi-line strings.
     """
-    chain = _DOTTED_CHAIN.search(text)
+    keys = _STRING.sub('""', text)  # a dotted value is no key
+    chain = _DOTTED_CHAIN.search(keys)
     if chain is not None:
-        number = text.count("\n", 0, chain.start()) + 1
+        number = keys.count("\n", 0, chain.start()) + 1
         raise ProblemFileError(f"{path}: line {number}: expected a key of at most {MAX_KEY_PARTS} "
                                f"dotted parts, got more ({chain.group(0)[:40]!r}...)")
     in_string = None
