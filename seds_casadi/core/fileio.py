@@ -42,7 +42,16 @@ def path_problem(path) -> str | None:
 
 
 def check_path_text(path, what: str, error=None) -> None:
-    """Refuse a path holding a NUL or another control character, naming ``what`` it is."""
+    """Refuse a path holding a NUL or another control character, naming ``what`` it is.
+
+    Parameters
+    ----------
+    path : str, bytes or Path
+    what : str
+        What the path is, for the message (``"output folder"``, ``"p.toml: [data] path"``).
+    error : type, optional
+        The :class:`~seds_casadi.core.exceptions.InputError` subclass raised.
+    """
     problem = path_problem(path)
     if problem is not None:
         if error is None:
@@ -93,7 +102,18 @@ def check_input_file(path, kind: str, error=None, limit: int | None = None) -> i
 
 def read_bounded(path, kind: str, error=None, limit: int | None = None) -> bytes:
     """The bytes of ``path`` after :func:`check_input_file`, never more than the limit (a file
-    that grows, or claims size 0 as in /proc, is still cut off)."""
+    that grows, or claims size 0 as in /proc, is still cut off).
+
+    Parameters
+    ----------
+    path : str or Path
+    kind : str
+        What the file is: the message and the limit (:data:`READ_LIMITS`).
+    error : type, optional
+        The :class:`~seds_casadi.core.exceptions.InputError` subclass raised.
+    limit : int, optional
+        Bytes (default :func:`read_limit` of ``kind``).
+    """
     if error is None:
         from .exceptions import InputError as error
     limit = read_limit(kind) if limit is None else limit

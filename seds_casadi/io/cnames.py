@@ -60,7 +60,14 @@ def name_problem(name) -> str | None:
 
 def check_name(name, what: str = "name") -> str:
     """``name`` if it can name a Function and its C symbols (:func:`name_problem`), else
-    :class:`~seds_casadi.core.exceptions.InputError` naming ``what`` (e.g. ``--name``)."""
+    :class:`~seds_casadi.core.exceptions.InputError` naming ``what``.
+
+    Parameters
+    ----------
+    name : str
+    what : str
+        Where the name came from, for the message (e.g. ``"--name"``).
+    """
     problem = name_problem(name)
     if problem is not None:
         raise InputError(f"{what}: expected a C identifier that is no C or C++ keyword or C "

@@ -18,6 +18,7 @@ import os
 import re
 import sys
 import tempfile
+import threading
 
 import casadi as ca
 
@@ -33,9 +34,19 @@ _CASADI_TYPES = {"OT_INT": "an integer", "OT_DOUBLE": "a number", "OT_BOOL": "tr
 _ASSERT_TYPES = {"is_int": "an integer", "is_double": "a number", "is_string": "a string"}
 
 
+_STDOUT_LOCK = threading.Lock()
+"""File descriptor 1 is the process's: one capture at a time (Dask workers are threads)."""
+
+
 @contextlib.contextmanager
 def _c_stdout():
     """Collect what C code writes to file descriptor 1 in the block (the list gets one string)."""
+    with _STDOUT_LOCK, _fd1_captured() as captured:
+        yield captured
+
+
+@contextlib.contextmanager
+def _fd1_captured():
     captured: list[str] = []
     sys.stdout.flush()
     libc = ctypes.CDLL(None)
@@ -168,7 +179,15 @@ _CHECKED: dict = {}
 
 def check_solver_options(solver: str, options: dict | None, where: str = "solver option") -> None:
     """Raise :class:`~seds_casadi.core.exceptions.InputError` ``"{where} KEY: expected X, got Y"``
-    for the first option the solver refuses (:func:`solver_option_problems`)."""
+    for the first option the solver refuses (:func:`solver_option_problems`).
+
+    Parameters
+    ----------
+    solver : {"ipopt", "ipopt-lbfgs", "sqp"}
+    options : dict, optional
+    where : str
+        What names the options in the message.
+    """
     found = solver_option_problems(solver, options or {})
     if found is not None:
         raise InputError(f"{where} {found[0]}: {found[1]}")
