@@ -26,7 +26,10 @@ def load_demos(spec: str, model):
 
         demos = load_problem_data(parse_problem(spec))
     elif spec.startswith("lasa:"):
-        demos = protocol_p1(load_lasa(spec[len("lasa:"):]))
+        try:
+            demos = protocol_p1(load_lasa(spec[len("lasa:"):]))
+        except InputError as exc:
+            raise InputError(f"--data {spec}: {exc}") from None
     elif spec.endswith(".npz"):
         demos = preprocess(load_npz(spec, target=model.attractor))
     elif spec.endswith(".csv"):

@@ -75,7 +75,7 @@ def load_lasa(name: str) -> Demos:
 
         close = difflib.get_close_matches(name, names, n=1)
         hint = f" (did you mean {close[0]!r}?)" if close else ""
-        raise InputError(f"Unknown LASA shape {name!r}{hint}; expected one of: {', '.join(names)}")
+        raise InputError(f"Expected a LASA shape, got {name!r}{hint}; the shapes: {', '.join(names)}")
     data = getattr(_lasa_module().DataSet, name)
     demos = []
     for demo in data.demos:

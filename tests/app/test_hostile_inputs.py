@@ -136,6 +136,11 @@ def _csv(tmp: Path, text: str) -> list:
     return _problem(tmp, NPZ_PROBLEM.replace('"npz"', '"csv"').replace("d.npz", "d.csv"))
 
 
+def _model3(tmp: Path) -> Path:
+    random_certified(2, 3).save(tmp / "m3.json")
+    return tmp / "m3.json"
+
+
 def _simulate(tmp: Path, *args) -> list:
     return ["simulate", str(_model(tmp)), *args, "--out", str(tmp / "out")]
 
@@ -336,7 +341,49 @@ MESSAGE_ROWS = [
      r"argument --lyapunov: invalid choice: 'nope'"),
 ]
 
-ROWS = OUT_ROWS + READ_ROWS + DEGENERATE_ROWS + NAME_ROWS + MESSAGE_ROWS
+COMMAND_ROWS = [  # the other refusals of each command's arguments
+    ("simulate-no-start", lambda t: _simulate(t), r"expected at least one start: --start X1 \.\. Xd"),
+    ("simulate-push-malformed", lambda t: _simulate(t, "--start", "1", "1", "--push", "soon"),
+     r"--push: expected T:DX,DY,\.\.\. \(a time, a colon, 2 comma-separated numbers\), got 'soon'"),
+    ("simulate-push-dims", lambda t: _simulate(t, "--start", "1", "1", "--push", "1:1"),
+     r"--push '1:1': expected a time >= 0 and 2 finite numbers"),
+    ("simulate-target-path-header", lambda t: (Path(t / "tp.csv").write_text("t,y1,y2\n0,1,1\n"),
+                                               _simulate(t, "--start", "1", "1", "--target-path",
+                                                         str(t / "tp.csv")))[1],
+     r"tp\.csv: expected the header t,x1,x2"),
+    ("simulate-max-speed-zero", lambda t: _simulate(t, "--start", "1", "1", "--max-speed", "0"),
+     r"argument --max-speed: expected a finite number > 0, got '0'"),
+    ("simulate-method", lambda t: _simulate(t, "--start", "1", "1", "--method", "rk4"),
+     r"argument --method: invalid choice: 'rk4'"),
+    ("simulate-data-dims", lambda t: ["simulate", str(_model3(t)), "--data", "lasa:Angle", "--out",
+                                      str(t / "out")],
+     r"--data: expected demos with 3 dimensions like the model, got 2"),
+    ("verify-data-lasa-unknown", lambda t: ["verify", str(_model(t)), "--data", "lasa:Angel", "--out",
+                                            str(t / "out")],
+     r"--data lasa:Angel: expected a LASA shape, got 'Angel' \(did you mean 'Angle'\?\)"),
+    ("verify-control-period-zero", lambda t: ["verify", str(_model(t)), "--control-period", "0",
+                                              "--out", str(t / "out")],
+     r"argument --control-period: expected a finite number > 0, got '0'"),
+    ("verify-model-missing", lambda t: ["verify", str(t / "none.json"), "--out", str(t / "out")],
+     r"none\.json: cannot read model file \(No such file or directory\)"),
+    ("repair-data-dims", lambda t: ["repair", str(_model3(t)), "--data", "lasa:Angle", "--out",
+                                    str(t / "out")],
+     r"--data: expected demos with 3 dimensions like the model, got 2"),
+    ("export-format", lambda t: ["export", str(_model(t)), "--format", "onnx", "--out", str(t / "o")],
+     r"argument --format: invalid choice: 'onnx'"),
+    ("import-suffix", lambda t: (Path(t / "m.h5").write_text("x"),
+                                 ["import", str(t / "m.h5"), "--out", str(t / "o.json")])[1],
+     r"m\.h5: expected a \.mat, \.txt, \.yaml or \.yml file, got suffix '\.h5'"),
+    ("import-missing", lambda t: ["import", str(t / "none.mat"), "--out", str(t / "o.json")],
+     r"none\.mat: cannot read \.mat model \(No such file or directory\)"),
+    ("import-text-garbage", lambda t: (Path(t / "m.txt").write_text("4 1 x y"),
+                                       ["import", str(t / "m.txt"), "--out", str(t / "o.json")])[1],
+     r"m\.txt: expected \d+ numbers for 2d = 4, K = 1"),
+    ("solve-no-out", lambda t: ["solve", str(t / "p.toml")], r"the following arguments are required: --out"),
+    ("no-command", lambda t: [], r"the following arguments are required: command"),
+]
+
+ROWS = OUT_ROWS + READ_ROWS + DEGENERATE_ROWS + NAME_ROWS + MESSAGE_ROWS + COMMAND_ROWS
 
 
 @pytest.mark.parametrize("build, pattern", [r[1:] for r in ROWS], ids=[r[0] for r in ROWS])
