@@ -11,6 +11,7 @@ from pathlib import Path
 MiB = 1 << 20
 READ_LIMITS = {
     "problem file": 1 * MiB,
+    "obstacle file": 1 * MiB,
     "model file": 64 * MiB,
     "YAML model": 16 * MiB,
     "text model": 64 * MiB,
@@ -94,9 +95,9 @@ def check_input_file(path, kind: str, error=None, limit: int | None = None) -> i
         raise error(f"{path}: cannot read {kind} ({exc.strerror})") from None
     for test, name in _FILE_TYPES:
         if test(info.st_mode):
-            raise error(f"{path}: expected a {kind} (a regular file), got {name}")
+            raise error(f"{path}: expected {_a(kind)} (a regular file), got {name}")
     if info.st_size > limit:
-        raise error(f"{path}: expected a {kind} of at most {_size(limit)}, got {_size(info.st_size)}")
+        raise error(f"{path}: expected {_a(kind)} of at most {_size(limit)}, got {_size(info.st_size)}")
     return info.st_size
 
 
@@ -124,8 +125,13 @@ def read_bounded(path, kind: str, error=None, limit: int | None = None) -> bytes
     except OSError as exc:
         raise error(f"{path}: cannot read {kind} ({exc.strerror})") from None
     if len(raw) > limit:
-        raise error(f"{path}: expected a {kind} of at most {_size(limit)}, got more")
+        raise error(f"{path}: expected {_a(kind)} of at most {_size(limit)}, got more")
     return raw
+
+
+def _a(kind: str) -> str:
+    """``kind`` with its article, as it is said ("an obstacle file", "an npz file")."""
+    return f"{'an' if kind[:1] in 'aeiou' or kind.startswith('npz') else 'a'} {kind}"
 
 
 def _size(n: int) -> str:

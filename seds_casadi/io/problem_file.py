@@ -11,7 +11,6 @@ received.  The fit's options are checked by the same constraints as
 from __future__ import annotations
 
 import difflib
-import re
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -36,8 +35,16 @@ from ..data.demos import Demos, degenerate_problem
 from ..data.files import load_csv, load_npz
 from ..data.lasa import load_lasa
 from ..data.preprocess import VELOCITY_METHODS, preprocess
-from ..fit.config import CONSTRAINTS, FIT_OBJECTIVES, RECOMMENDED, SEED_MAX, FitConfig, seeds_in_range
+from ..fit.config import (
+    CONSTRAINTS,
+    FIT_OBJECTIVES,
+    SEED_MAX,
+    FitConfig,
+    recommended,
+    seeds_in_range,
+)
 from ..model.gmm import GMM
+from .toml_limits import check_key_sizes
 
 OBJECTIVE_KINDS = ("em", *FIT_OBJECTIVES)
 DATA_SOURCES = ("lasa", "npz", "csv")
@@ -86,9 +93,10 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "init": Key(Text()),
         "initial_guess": Key(CONSTRAINTS["initial_guess"], FitConfig.initial_guess),
         "select": Key(CONSTRAINTS["select"], FitConfig.select),
+        "velocity_scales": Key(CONSTRAINTS["velocity_scales"], list(FitConfig.velocity_scales)),
     },
     "objective": {
-        "kind": Key(Options(OBJECTIVE_KINDS), RECOMMENDED["objective"]),
+        "kind": Key(Options(OBJECTIVE_KINDS)),
         "density_weight": Key(CONSTRAINTS["density_weight"][0]),
     },
     "constraints": {
@@ -96,7 +104,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "control_period": Key(CONSTRAINTS["control_period"][0]),
         "rate_bound": Key(CONSTRAINTS["rate_bound"], FitConfig.rate_bound),
         "encoding": Key(CONSTRAINTS["encoding"], FitConfig.encoding),
-        "lyapunov": Key(CONSTRAINTS["lyapunov"], RECOMMENDED["lyapunov"]),
+        "lyapunov": Key(CONSTRAINTS["lyapunov"]),
         "lyapunov_solve": Key(CONSTRAINTS["lyapunov_solve"], FitConfig.lyapunov_solve),
     },
     "solver": {
@@ -151,7 +159,7 @@ class ProblemSpec:
                 initial_guess=m["initial_guess"], density_weight=self["objective"]["density_weight"],
                 n_jobs=sv["n_jobs"], order=self["data"]["order"],
                 control_period=c["control_period"], select=m["select"],
-                rate_bound=c["rate_bound"])
+                rate_bound=c["rate_bound"], velocity_scales=m["velocity_scales"])
         except InputError as exc:
             raise ProblemFileError(f"{self.path}: {exc}") from None
 
@@ -181,7 +189,7 @@ def parse_problem(path) -> ProblemSpec:
 def _read_sections(path: Path) -> dict[str, dict]:
     """The file's tables as ``{"section" or "section.sub": {key: value}}``, every name known."""
     text = read_utf8(path, "problem file", ProblemFileError)
-    check_key_sizes(text, path)
+    check_key_sizes(text, path, ProblemFileError)
     try:
         raw = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
@@ -197,63 +205,6 @@ def _read_sections(path: Path) -> dict[str, dict]:
                 f"expected one of {', '.join('[' + s + ']' for s in SCHEMA)}"
             )
     return sections
-
-
-MAX_KEY_PARTS = 8
-"""The most dotted parts of one TOML key or table header (``[data.preprocess]`` has 2)."""
-MAX_KEY_LENGTH = 200
-"""The most characters of one TOML key or table header."""
-_DOTTED_CHAIN = re.compile(r"(?<![A-Za-z0-9_\"'-])(?:(?:[A-Za-z0-9_-]++|\"[^\"\n]*+\"|'[^'\n]*+')"
-                           r"[ \t]*+\.[ \t]*+)" f"{{{MAX_KEY_PARTS}}}")
-"""MAX_KEY_PARTS dotted parts and more.  Linear time: a chain starts only where no key
-character precedes it, and no part gives back what it matched (a 60,000-character value
-made the naive pattern take a minute)."""
-_STRING = re.compile(r"\"(?:[^\"\\\n]|\\.)*+\"|'[^'\n]*+'")
-"""One-line TOML strings, emptied before keys are looked for."""
-
-
-def check_key_sizes(text: str, path) -> None:
-    """Refuse a key of more than :data:`MAX_KEY_PARTS` dotted parts or :data:`MAX_KEY_LENGTH`
-    characters before parsing: the TOML parser's time and memory grow fast with them (50,000
-    parts exhaust it), and no key of the schema comes near.
-
-    Dotted chains are looked for anywhere (inline tables too); lengths on the lines that start
-    with a key or a ``[header]``, outside multi-line strings.
-    """
-    keys = _STRING.sub('""', text)  # a dotted value is no key
-    chain = _DOTTED_CHAIN.search(keys)
-    if chain is not None:
-        number = keys.count("\n", 0, chain.start()) + 1
-        raise ProblemFileError(f"{path}: line {number}: expected a key of at most {MAX_KEY_PARTS} "
-                               f"dotted parts, got more ({chain.group(0)[:40]!r}...)")
-    in_string = None
-    for number, line in enumerate(text.splitlines(), start=1):
-        if in_string:
-            in_string = None if in_string in line else in_string
-            continue
-        key = _line_key(line)
-        if key is not None and len(key) > MAX_KEY_LENGTH:
-            raise ProblemFileError(f"{path}: line {number}: expected a key of at most "
-                                   f"{MAX_KEY_LENGTH} characters, got {len(key)}")
-        in_string = _opens_multiline(line)
-
-
-def _line_key(line: str) -> str | None:
-    """The key or table header a TOML line starts with, or ``None``."""
-    stripped = line.strip()
-    if stripped.startswith("["):
-        return stripped.lstrip("[").split("]")[0].strip()
-    if "=" in stripped and not stripped.startswith("#"):
-        return stripped.split("=", 1)[0].strip()
-    return None
-
-
-def _opens_multiline(line: str) -> str | None:
-    """The delimiter of a multi-line string the line leaves open, or ``None``."""
-    for quote in ('"""', "'''"):
-        if line.count(quote) % 2 == 1:
-            return quote
-    return None
 
 
 def _flatten(table: dict, prefix: str, out: dict, path: Path) -> None:
@@ -383,7 +334,7 @@ def _check_components(spec: ProblemSpec) -> None:
         if model["n_components"] is not None and model["k_range"] is not None:
             raise ProblemFileError(f"{path}: [model]: expected one of n_components or k_range, got both")
         if model["n_components"] is None and model["k_range"] is None:
-            model["n_components"] = RECOMMENDED["n_components"]
+            model["n_components"] = recommended(spec["data"]["order"])["n_components"]
         return
     if spec["objective"]["kind"] == "em":
         raise ProblemFileError(f"{path}: [model] init: expected a SEDS kind (likelihood, mse, "
@@ -394,8 +345,17 @@ def _check_components(spec: ProblemSpec) -> None:
                                f"k_range {model['k_range']} and n_starts {model['n_starts']}")
 
 
-CONSISTENCY_CHECKS = (_check_data_source, _check_solver_sections, _check_objective, _check_seed,
-                      _check_savgol, _check_components)
+def _fill_recommended(spec: ProblemSpec) -> None:
+    """``[objective] kind`` and ``[constraints] lyapunov`` the file leaves out: the recommended
+    for its motion order (:func:`~seds_casadi.fit.config.recommended`)."""
+    rec = recommended(spec["data"]["order"])
+    spec["objective"]["kind"] = spec["objective"]["kind"] or rec["objective"]
+    if spec["constraints"]["lyapunov"] is None:
+        spec["constraints"]["lyapunov"] = rec["lyapunov"]
+
+
+CONSISTENCY_CHECKS = (_fill_recommended, _check_data_source, _check_solver_sections,
+                      _check_objective, _check_seed, _check_savgol, _check_components)
 """The checks across keys, in the order they run after every key was checked alone."""
 
 

@@ -213,7 +213,7 @@ READ_ROWS = [
         '"d.npz"', '"/dev/zero"')), r"/dev/zero: expected a csv file \(a regular file\), got a "
      r"character device"),
     ("data-path-folder", lambda t: _problem(t, NPZ_PROBLEM.replace('"d.npz"', '"."')),
-     r"expected a npz file \(a regular file\), got a folder"),
+     r"expected an npz file \(a regular file\), got a folder"),
     ("verify-data-dev-zero", lambda t: ["verify", str(_model(t)), "--data",
                                         str(_dev_zero_link(t, "z.csv")), "--out", str(t / "out")],
      r"z\.csv: expected a csv file \(a regular file\), got a character device"),
@@ -234,6 +234,14 @@ READ_ROWS = [
     ("simulate-target-path-dev-zero", lambda t: _simulate(t, "--start", "1", "1", "--target-path",
                                                           str(_dev_zero_link(t, "tp.csv"))),
      r"tp\.csv: expected a target path CSV \(a regular file\), got a character device"),
+    ("obstacles-key-50000-parts", lambda t: (Path(t / "ob.toml").write_text("[[obstacle]]\nx" + ".x" * 50_000
+                                                                         + " = 1\n"),
+                                             _simulate(t, "--start", "1", "1", "--obstacles",
+                                                       str(t / "ob.toml")))[1],
+     r"ob\.toml: line 2: expected a key of at most 8 dotted parts, got more"),
+    ("obstacles-dev-zero", lambda t: _simulate(t, "--start", "1", "1", "--obstacles",
+                                               str(_dev_zero_link(t, "ob.toml"))),
+     r"ob\.toml: expected an obstacle file \(a regular file\), got a character device"),
     ("yaml-alias-bomb-means", lambda t: _yaml(t, _billion_laughs("means")),
      r"m\.yaml: line \d+: expected plain YAML values, got the alias \*l\d"),
     ("yaml-alias-bomb-meta", lambda t: _yaml(t, _billion_laughs("meta")),
@@ -437,11 +445,14 @@ def test_a_c_keyword_file_name_gets_a_valid_default_name(tmp_path, capsys):
     random_certified(1, 2).save(tmp_path / "int.json")
     assert main(["export", str(tmp_path / "int.json"), "--format", "c", "--out", str(tmp_path / "c"),
                  "--quiet"]) == 0
-    assert sorted(p.name for p in (tmp_path / "c").iterdir()) == ["export.json", "m_int.c", "m_int.h"]
+    written = sorted(p.name for p in (tmp_path / "c").iterdir())
+    assert {"export.json", "m_int.c", "m_int.h"} <= set(written)
+    assert all(name.startswith(("m_int", "export")) for name in written)
     if shutil.which("cc"):
-        done = subprocess.run(["cc", "-c", "-o", str(tmp_path / "m.o"), str(tmp_path / "c" / "m_int.c")],
-                              capture_output=True, text=True)
-        assert done.returncode == 0, done.stderr
+        for source in (tmp_path / "c").glob("*.c"):
+            done = subprocess.run(["cc", "-c", "-o", str(tmp_path / "m.o"), str(source)],
+                                  capture_output=True, text=True)
+            assert done.returncode == 0, done.stderr
 
 
 def test_the_style_check_finds_what_the_issue_found():

@@ -140,7 +140,7 @@ def test_keys_are_bounded_before_parsing(tmp_path, text, match):
     from seds_casadi.io.problem_file import check_key_sizes
 
     with pytest.raises(ProblemFileError, match=match):
-        check_key_sizes(text, "p.toml")
+        check_key_sizes(text, "p.toml", ProblemFileError)
 
 
 def test_ordinary_text_is_not_taken_for_a_deep_key():
