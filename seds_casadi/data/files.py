@@ -24,6 +24,7 @@ import numpy as np
 from ..core.checks import as_array
 from ..core.exceptions import InputError
 from ..core.fileio import check_input_file, read_limit, read_utf8
+from ..core.types import ArrayLike, PathLike
 from .demos import Demo, Demos, resolve_target, warn_far_endpoints
 
 NPZ_ALIASES = {"attractor": "target", "goal": "target", "xi_star": "target"}
@@ -118,7 +119,7 @@ def _check_npz_keys(keys: set, count: int, path: Path) -> None:
     )
 
 
-def load_npz(path, target=None) -> Demos:
+def load_npz(path: PathLike, target: ArrayLike | None = None) -> Demos:
     """Load demos from an ``.npz`` file (layout in the module docstring).
 
     Parameters
@@ -234,7 +235,7 @@ def _is_float(text: str) -> bool:
     return True
 
 
-def load_csv(path, target=None) -> Demos:
+def load_csv(path: PathLike, target: ArrayLike | None = None) -> Demos:
     """Load demos from a ``.csv`` file (layout in the module docstring).
 
     Parameters

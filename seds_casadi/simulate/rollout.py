@@ -16,14 +16,17 @@ it), pushes (state jumps at given times), an additive velocity disturbance
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
 from ..core.checks import as_array
 from ..core.exceptions import InputError
+from ..core.types import ArrayLike, Field
+from ..model.gmm import GMM
 from .field import as_field, numerical_jacobian
 from .ivp import ivp_rollout
-from .motion import as_pushes, as_target, limit_speed
+from .motion import TargetPath, as_pushes, as_target, limit_speed
 from .obstacles import ModulatedField, check_outside
 from .plan import RolloutResult, _Plan, _result
 
@@ -88,11 +91,12 @@ time; ``"horizon"``: every rollout runs to ``max_time`` (a controller that keeps
 is judged at its end."""
 
 
-def rollout(field, starts, *, attractor, dt: float | None = None, max_time: float | None = None,
+def rollout(field: GMM | Field, starts: ArrayLike, *, attractor: ArrayLike | Callable | TargetPath,
+            dt: float | None = None, max_time: float | None = None,
             tol: float | None = None, method: str = "euler", ivp_method: str = "BDF",
-            divergence_factor: float = DEFAULT_DIVERGENCE_FACTOR, perturbation=None,
-            record_every: int = 1, pushes=(), max_speed: float | None = None,
-            feed_forward: bool = False, settle_time: float | None = None,
+            divergence_factor: float = DEFAULT_DIVERGENCE_FACTOR,
+            perturbation: Callable | None = None, record_every: int = 1, pushes: Sequence = (),
+            max_speed: float | None = None, feed_forward: bool = False, settle_time: float | None = None,
             stop: str = "arrival") -> RolloutResult:
     """Integrate ``xidot = f(xi)`` from every start until converged, diverged or out of time.
 
@@ -104,13 +108,14 @@ def rollout(field, starts, *, attractor, dt: float | None = None, max_time: floa
         is called with the time when an obstacle moves; a start on or inside an obstacle is
         refused, and so is a moving target.
     starts : array_like, shape (n_starts, n_dims)
-    attractor : array_like (n_dims,), callable ``t -> (n_dims,)``, or TargetPath
-        The target.  A moving one (callable or :class:`~seds_casadi.simulate.motion.TargetPath`)
-        translates the field with it: ``f(xi - xi*(t) + xi*_0)``, where ``xi*_0`` is the
-        field's own attractor (a GMM's; ``xi*(0)`` for a plain callable).  Without
-        ``feed_forward`` the translated field only sees where the target is, not where it
-        goes: it lags a target that keeps moving (by about speed / rate), so convergence is
-        judged only after the target stops (``settle_time``).
+    attractor : array_like, shape (n_dims,), callable or TargetPath
+        The target, fixed or ``t -> (n_dims,)``.  A moving one (callable or
+        :class:`~seds_casadi.simulate.motion.TargetPath`) translates the field with it:
+        ``f(xi - xi*(t) + xi*_0)``, where ``xi*_0`` is the field's own attractor (a GMM's;
+        ``xi*(0)`` for a plain callable).  Without ``feed_forward`` the translated field only
+        sees where the target is, not where it goes: it lags a target that keeps moving (by
+        about speed / rate), so convergence is judged only after the target stops
+        (``settle_time``).
     dt, max_time : float, optional
         Euler step and time limit; automatic (:func:`auto_settings`, plus the settle time
         and, with ``max_speed``, the time to cover the start distance at that speed).
