@@ -76,6 +76,7 @@ nav:
       - Verification: verification.md
       - Deployment: deploy.md
       - Examples: examples.md
+      - Robustness: robustness.md
   - Background:
       - Theory: theory.md
       - Design: design.md
