@@ -22,6 +22,8 @@ SIMULATE_MARKERS = ("simulate.json",)
 
 
 def _starts(args, model, demos) -> np.ndarray:
+    from ..simulate.rollout import start_problem
+
     d = model.n_dims
     rows = []
     for i, values in enumerate(args.start or []):
@@ -34,7 +36,13 @@ def _starts(args, model, demos) -> np.ndarray:
     if not rows:
         raise InputError("expected at least one start: --start X1 .. Xd (repeatable) or --data "
                          "(each demo's first point)")
-    return np.array(rows, float)
+    starts = np.array(rows, float)
+    bad = start_problem(model.velocity, starts)
+    if bad is not None:
+        n = len(args.start or [])
+        where = f"--start #{bad[0] + 1}" if bad[0] < n else f"--data {args.data}: demo {bad[0] - n}"
+        raise InputError(f"{where}: {bad[1]}")
+    return starts
 
 
 def _inputs(args):
@@ -130,10 +138,12 @@ def cmd_simulate(args, log) -> int:
     [--obstacles FILE] --out DIR``."""
     from ..simulate.obstacles import modulated
     from ..simulate.rollout import rollout
+    from .inputs import data_files
     from .rollout_figure import figure_rollouts
     from .rundir import RunFolder
 
-    inputs = [args.model, *(f for f in (args.target_path, getattr(args, "obstacles", None)) if f)]
+    inputs = data_files(args.model, args.data) + [
+        f for f in (args.target_path, getattr(args, "obstacles", None)) if f]
     with RunFolder(args.out, args.force, markers=SIMULATE_MARKERS, inputs=inputs) as run:
         with stage("input"):
             model, starts, demos, target, pushes, obstacles = _inputs(args)

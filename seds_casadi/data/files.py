@@ -23,7 +23,7 @@ import numpy as np
 
 from ..core.checks import as_array
 from ..core.exceptions import InputError
-from ..core.fileio import read_utf8
+from ..core.fileio import check_input_file, read_limit, read_utf8
 from ..core.types import ArrayLike, PathLike
 from .demos import Demo, Demos, resolve_target, warn_far_endpoints
 
@@ -63,6 +63,7 @@ def _describe_non_npz(head: bytes) -> str:
 
 
 def _open_npz(path: Path):
+    check_input_file(path, "npz file")
     try:
         with path.open("rb") as fh:
             head = fh.read(16)
@@ -71,9 +72,21 @@ def _open_npz(path: Path):
     if not head.startswith(ZIP_MAGIC):
         raise InputError(f"{path}: expected an .npz archive (numpy.savez), got {_describe_non_npz(head)}")
     try:
-        return np.load(path, allow_pickle=False)
+        archive = np.load(path, allow_pickle=False)
     except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
         raise InputError(f"{path}: cannot read npz archive ({exc})") from None
+    _check_unpacked_size(archive, path)
+    return archive
+
+
+def _check_unpacked_size(archive, path: Path) -> None:
+    """Refuse an archive whose arrays unpack past the npz limit (a zip bomb is small on disk)."""
+    limit = read_limit("npz file")
+    unpacked = sum(info.file_size for info in archive.zip.infolist())
+    if unpacked > limit:
+        archive.close()
+        raise InputError(f"{path}: expected arrays of at most {limit >> 20} MiB unpacked, got "
+                         f"{unpacked >> 20} MiB")
 
 
 def _npz_array(archive, key: str, path: Path) -> np.ndarray:
@@ -132,8 +145,9 @@ def load_npz(path: PathLike, target: ArrayLike | None = None) -> Demos:
         for i in range(count):
             optional = {p: _npz_array(archive, f"{p}_{i}", path) if f"{p}_{i}" in keys else None
                         for p in ("vel", "t")}
+            raw = _npz_array(archive, f"pos_{i}", path)  # names the file itself
             try:
-                pos = as_array(f"pos_{i}", _npz_array(archive, f"pos_{i}", path), 2, "(n_steps, n_dims)")
+                pos = as_array(f"pos_{i}", raw, 2, "(n_steps, n_dims)")
                 demos.append(_make_demo(pos, optional["vel"], optional["t"]))
             except InputError as exc:
                 raise InputError(f"{path}: demo {i}: {exc}") from None

@@ -18,6 +18,7 @@ import numpy as np
 
 from ..core.exceptions import InputError
 from ..core.extras import require
+from ..core.fileio import check_path_text
 from ..core.params import Nothing, Real, Subset, Text, check
 from ..core.types import ArrayLike, PathLike
 from .demos import Demo, Demos, resolve_target, warn_far_endpoints
@@ -219,6 +220,7 @@ def load_rosbag(path: PathLike, topic: str, axes: list[str] | tuple[str, ...] = 
         Naming the bag and the topic: a missing topic, messages of another type or that
         cannot be read, stamps out of order, more than one frame.
     """
+    check_path_text(path, "ROS bag")  # a bag may be large and a folder: no size limit here
     path = Path(path)
     check("topic", topic, Text())
     check("axes", axes, Subset(AXES))

@@ -16,7 +16,7 @@ from ..core.exceptions import InputError
 from ..core.params import Options, Real, check
 from ..core.threads import run_threads
 from ..core.timing import timed
-from ..data.demos import check_samples
+from ..data.demos import check_samples, degenerate_problem
 from ..model.gmm import GMM
 from ..model.lyapunov import (
     check_metric,
@@ -76,6 +76,9 @@ def fit_em(X, Xd, n_components: int, attractor=None, random_state: int | None = 
         raise InputError(f"Expected n_components <= n_samples ({n}), got {n_components}")
     if n < 2:
         raise InputError(f"Expected at least 2 samples, got {n}")
+    problem = degenerate_problem(X, Xd, n_components)
+    if problem is not None:
+        raise InputError(problem)
     target = np.zeros(d) if attractor is None else as_array("attractor", attractor, 1, f"({d},)")
     if not isinstance(random_state, int | np.integer):  # no seed: a new draw each time
         return _fit_em(X, Xd, n_components, target, random_state, reg_covar, n_init, max_iter)

@@ -18,6 +18,7 @@ from ..core.exceptions import InputError
 from ..core.fileio import read_utf8
 from ..core.types import PathLike
 from ..simulate.obstacles import QUATERNION_NORM_TOL, Obstacle
+from .toml_limits import check_key_sizes
 
 
 class ObstacleFileError(InputError):
@@ -69,6 +70,7 @@ def _suggest(word: str) -> str:
 
 def _tables(path: Path) -> list:
     text = read_utf8(path, "obstacle file", ObstacleFileError)
+    check_key_sizes(text, path, ObstacleFileError)
     try:
         raw = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:

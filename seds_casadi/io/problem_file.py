@@ -16,8 +16,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from ..core.exceptions import InputError, ProblemFileError
-from ..core.fileio import read_utf8
+from ..core.fileio import check_path_text, read_utf8
 from ..core.params import (
     Boolean,
     Integer,
@@ -31,7 +33,7 @@ from ..core.params import (
     expected_text,
 )
 from ..core.types import PathLike
-from ..data.demos import Demos
+from ..data.demos import Demos, degenerate_problem
 from ..data.files import load_csv, load_npz
 from ..data.lasa import load_lasa
 from ..data.preprocess import VELOCITY_METHODS, preprocess
@@ -45,6 +47,7 @@ from ..fit.config import (
     seeds_in_range,
 )
 from ..model.gmm import GMM
+from .toml_limits import check_key_sizes
 
 OBJECTIVE_KINDS = ("em", *FIT_OBJECTIVES)
 DATA_SOURCES = ("lasa", "npz", "csv", "rosbag")
@@ -193,6 +196,7 @@ def parse_problem(path: PathLike) -> ProblemSpec:
 def _read_sections(path: Path) -> dict[str, dict]:
     """The file's tables as ``{"section" or "section.sub": {key: value}}``, every name known."""
     text = read_utf8(path, "problem file", ProblemFileError)
+    check_key_sizes(text, path, ProblemFileError)
     try:
         raw = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
@@ -271,6 +275,9 @@ def _check_data_source(spec: ProblemSpec) -> None:
                                f"{', '.join(map(repr, DATA_SOURCES))}, got nothing")
     if data["source"] == "lasa" and not data["shape"]:
         raise ProblemFileError(f"{path}: [data] shape: expected a LASA shape name for source 'lasa'")
+    for section, key in (("data", "path"), ("model", "init")):
+        if spec[section][key]:
+            check_path_text(spec[section][key], f"{path}: [{section}] {key}", ProblemFileError)
     if data["source"] != "lasa" and not data["path"]:
         raise ProblemFileError(
             f"{path}: [data] path: expected a file path for source {data['source']!r}"
@@ -289,6 +296,12 @@ def _check_solver_sections(spec: ProblemSpec) -> None:
     for section in PASSTHROUGH:
         if spec[section] and not solver.startswith(section.split(".")[1]):
             raise ProblemFileError(f"{spec.path}: [{section}] is given but [solver] name is {solver!r}")
+        if spec[section]:  # the solver's own option list, before any data or build
+            from ..nlp.solver_options import solver_option_problems
+
+            found = solver_option_problems(solver, spec[section])
+            if found is not None:
+                raise ProblemFileError(f"{spec.path}: [{section}] {found[0]}: {found[1]}")
     if spec["objective"]["kind"] == "em" and any(
             k in spec.raw_sections for k in ("constraints", "solver", *PASSTHROUGH)):
         raise ProblemFileError(
@@ -412,4 +425,28 @@ def load_problem_data(spec: ProblemSpec) -> Demos:
     if k is not None and k > demos.n_samples:
         raise ProblemFileError(f"{spec.path}: [model] {key}: expected K at most the {demos.n_samples} "
                                f"samples of the data, got {k}")
+    problem = degenerate_problem(demos.X, demos.Xd, k)
+    if problem is not None:
+        raise ProblemFileError(f"{spec.path}: [data] {_data_name(spec)}: {problem}")
+    _check_metric_shape(spec, demos.n_dims)
     return demos
+
+
+def _check_metric_shape(spec: ProblemSpec, d: int) -> None:
+    """A given ``[constraints] lyapunov`` matrix must be ``d x d`` like the data (states at order 2)."""
+    given = spec["constraints"]["lyapunov"]
+    if isinstance(given, str) or given is None:
+        return
+    shape = np.shape(given) if _is_rectangular(given) else "ragged rows"
+    if shape != (d, d):
+        raise ProblemFileError(f"{spec.path}: [constraints] lyapunov: expected a {d} x {d} matrix "
+                               f"like the data's {d} dimensions, got {shape}")
+
+
+def _is_rectangular(rows) -> bool:
+    return all(isinstance(r, list) for r in rows) and len({len(r) for r in rows}) <= 1
+
+
+def _data_name(spec: ProblemSpec) -> str:
+    d = spec["data"]
+    return f"shape {d['shape']!r}" if d["source"] == "lasa" else f"path {d['path']!r}"
