@@ -58,6 +58,9 @@ CONFIGS = {
                            dict(n_components=6, objective="rollout", lyapunov="learned")),
     "likelihood-k6-auto-validation": ("SEDS-Likelihood, K = 6, P by validation",
                                       dict(n_components=6, lyapunov="auto", select="validation")),
+    "rollout-k6-auto-validation": ("SEDS-Likelihood, K = 6, P by validation, refined by rollouts",
+                                   dict(n_components=6, objective="rollout", lyapunov="auto",
+                                        select="validation")),
 }
 """Configurations by name: a label and the ``SEDS`` parameters."""
 
