@@ -11,14 +11,12 @@ from __future__ import annotations
 
 import difflib
 import math
-import tomllib
 from pathlib import Path
 
 from ..core.exceptions import InputError
-from ..core.fileio import read_utf8
 from ..core.types import PathLike
 from ..simulate.obstacles import QUATERNION_NORM_TOL, Obstacle
-from .toml_limits import check_key_sizes
+from .toml_limits import load_toml
 
 
 class ObstacleFileError(InputError):
@@ -69,14 +67,7 @@ def _suggest(word: str) -> str:
 
 
 def _tables(path: Path) -> list:
-    text = read_utf8(path, "obstacle file", ObstacleFileError)
-    check_key_sizes(text, path, ObstacleFileError)
-    try:
-        raw = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ObstacleFileError(f"{path}: not valid TOML ({exc})") from None
-    except RecursionError:
-        raise ObstacleFileError(f"{path}: not valid TOML (nested too deeply)") from None
+    raw = load_toml(path, "obstacle file", ObstacleFileError)
     other = [k for k in raw if k != "obstacle"]
     if other:
         raise ObstacleFileError(f"{path}: unknown top-level key {other[0]!r}; expected only "

@@ -11,7 +11,6 @@ received.  The fit's options are checked by the same constraints as
 from __future__ import annotations
 
 import difflib
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -19,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from ..core.exceptions import InputError, ProblemFileError
-from ..core.fileio import check_path_text, read_utf8
+from ..core.fileio import check_path_text
 from ..core.params import (
     Boolean,
     Integer,
@@ -47,7 +46,7 @@ from ..fit.config import (
     seeds_in_range,
 )
 from ..model.gmm import GMM
-from .toml_limits import check_key_sizes
+from .toml_limits import load_toml
 
 OBJECTIVE_KINDS = ("em", *FIT_OBJECTIVES)
 DATA_SOURCES = ("lasa", "npz", "csv", "rosbag")
@@ -195,14 +194,7 @@ def parse_problem(path: PathLike) -> ProblemSpec:
 
 def _read_sections(path: Path) -> dict[str, dict]:
     """The file's tables as ``{"section" or "section.sub": {key: value}}``, every name known."""
-    text = read_utf8(path, "problem file", ProblemFileError)
-    check_key_sizes(text, path, ProblemFileError)
-    try:
-        raw = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ProblemFileError(f"{path}: not valid TOML ({exc})") from None
-    except RecursionError:
-        raise ProblemFileError(f"{path}: not valid TOML (nested too deeply)") from None
+    raw = load_toml(path, "problem file", ProblemFileError)
     sections: dict[str, dict] = {}
     _flatten(raw, "", sections, path)
     for name in sections:

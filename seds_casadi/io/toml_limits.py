@@ -1,12 +1,14 @@
-"""Bounds on TOML text checked before it is parsed: the parser's time and memory grow fast with
-the depth and length of a key (50,000 dotted parts exhaust it), and no file of this package
-(problem files, obstacle files) has a key near the bounds."""
+"""Reading the package's TOML files (problem files, obstacle files) within bounds checked before
+parsing: the parser's time and memory grow fast with the depth and length of a key (50,000
+dotted parts exhaust it), and no file of this package has a key near the bounds."""
 
 from __future__ import annotations
 
 import re
+import tomllib
 
 from ..core.exceptions import InputError
+from ..core.fileio import read_utf8
 
 MAX_KEY_PARTS = 8
 """The most dotted parts of one TOML key or table header (``[data.preprocess]`` has 2)."""
@@ -72,3 +74,25 @@ def _opens_multiline(line: str) -> str | None:
         if line.count(quote) % 2 == 1:
             return quote
     return None
+
+
+def load_toml(path, what: str, error=InputError) -> dict:
+    """The parsed TOML file at ``path``: read within its size limit, keys bounded, and a parse
+    failure as one ``error`` naming the file.
+
+    Parameters
+    ----------
+    path : Path
+    what : str
+        The kind of file, for the messages (``"problem file"``).
+    error : type
+        The :class:`~seds_casadi.core.exceptions.InputError` subclass to raise.
+    """
+    text = read_utf8(path, what, error)
+    check_key_sizes(text, path, error)
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise error(f"{path}: not valid TOML ({exc})") from None
+    except RecursionError:
+        raise error(f"{path}: not valid TOML (nested too deeply)") from None

@@ -137,14 +137,14 @@ def test_savgol_velocity_from_a_problem_file(tmp_path):
     ("[s]\n" + "k" * 201 + " = 1\n", r"line 2: expected a key of at most 200 characters, got 201"),
 ])
 def test_keys_are_bounded_before_parsing(tmp_path, text, match):
-    from seds_casadi.io.problem_file import check_key_sizes
+    from seds_casadi.io.toml_limits import check_key_sizes
 
     with pytest.raises(ProblemFileError, match=match):
         check_key_sizes(text, "p.toml", ProblemFileError)
 
 
 def test_ordinary_text_is_not_taken_for_a_deep_key():
-    from seds_casadi.io.problem_file import check_key_sizes
+    from seds_casadi.io.toml_limits import check_key_sizes
 
     ok = ('a.b.c.d.e.f.g.h = 1\npath = "../../data/demos.v2.npz"\nmargin = 1.5e-3\n'
           '# see docs/problem_format.md, e.g. [data.preprocess]\nnote = """\n' + "k" * 300 + " = 1\n"
