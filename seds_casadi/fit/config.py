@@ -59,8 +59,9 @@ held-out table: SEDS-Likelihood, K = 6, learned P against the paper's P = I, SED
 selection by validation). :class:`FitConfig`'s own defaults are the paper's (``P = I``)."""
 RECOMMENDED_ORDER_2 = {"n_components": 6, "objective": "mse", "lyapunov": "identity"}
 """The same at order 2, from the random loop tasks (docs/benchmarks.md, the loop table):
-SEDS-Likelihood keeps ``xdot = v`` exact and crawls to the target; SEDS-MSE with P = I in the
-per-block scaled state, over :data:`VELOCITY_SCALES`, makes the loops."""
+SEDS-MSE with P = I in the per-block scaled state, over :data:`VELOCITY_SCALES`, made 29 of 40;
+SEDS-Likelihood keeps ``xdot = v`` nearly exact, and with a learned P made the loops but reached
+the target late (2 of the 7 tasks it finished, at about ten times the fit time)."""
 VELOCITY_SCALES = (8.0, 4.0, 16.0, 2.0, 1.0)
 """Order 2: the velocity block's scalar over the RMS speed, one candidate fit each, the one
 whose rollouts reproduce the demos best kept (:func:`~seds_casadi.fit.second_order.fit_state_demos`;
