@@ -52,7 +52,7 @@ def _install(tree: Path, requirement: str, venv: Path) -> tuple[float, dict]:
     """Time ``pip install`` into a fresh venv; returns the seconds and what it left."""
     subprocess.run(["python3", "-m", "venv", str(venv)], check=True)
     pip = [str(venv / "bin" / "python"), "-m", "pip"]
-    target = str(tree) + requirement[1:]  # ".[dask]" -> "/tmp/.../tree[dask]"
+    target = str(tree) + requirement[1:]  # ".[dask]" -> "<exported tree>[dask]"
     t0 = time.perf_counter()
     subprocess.run([*pip, "install", "--quiet", "--disable-pip-version-check", target], check=True,
                    capture_output=True)

@@ -182,7 +182,7 @@ def test_arbitrary_bytes_as_a_problem_file_are_bad_input(content):
         assert sorted(p.name for p in Path(tmp).iterdir()) == ["p.toml"]
 
 
-# ------------------------------------------------------------------ hostile inputs (issue 19)
+# ------------------------------------------------------------------ hostile inputs
 SMALL_FUZZ = settings(max_examples=15, deadline=None)
 NAME_CHARS = st.sampled_from(list("ab.-_ /") + ["\x00", "\n", "\t", "\x1b", "\u00e9", ".."])
 OUT_NAMES = (st.lists(NAME_CHARS, min_size=0, max_size=8).map("".join)

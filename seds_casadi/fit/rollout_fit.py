@@ -30,8 +30,6 @@ import dataclasses
 import functools
 import io
 import os
-import signal
-import threading
 import time
 import warnings
 from dataclasses import dataclass
@@ -59,7 +57,7 @@ from ..nlp.solvers import map_status
 from .result import SolveResult, iteration_history
 from .rollout_guard import reproduction
 from .rollout_inputs import check_demos, check_options, check_start
-from .solve import certificate, choose_order
+from .solve import certificate, choose_order, interruptible
 
 DEFAULT_VELOCITY_WEIGHT = 1.0
 """Weight of the (normalised) MSE velocity term against the (normalised) rollout term."""
@@ -276,7 +274,7 @@ def _run(built, setup: _Refinement, log) -> _Run:
     printed, error_text, x_final = io.StringIO(), "", None
     t0 = time.perf_counter()
     try:
-        with _interruptible(rec), contextlib.redirect_stdout(printed):  # sqpmethod prints
+        with interruptible(rec), contextlib.redirect_stdout(printed):  # sqpmethod prints
             res = built.function(x0=setup.theta0, p=setup.p, lbx=setup.lbx, ubx=setup.ubx,
                                  lbg=setup.rp.problem.lbg, ubg=setup.rp.problem.ubg)
         x_final = np.asarray(res["x"]).ravel()
@@ -296,26 +294,6 @@ def _run(built, setup: _Refinement, log) -> _Run:
             text = fh.read()
     return _Run(x_final, status, raw, stats, text + (f"\nEXCEPTION: {error_text}\n" if error_text
                                                        else ""), solve_s, error_text)
-
-
-@contextlib.contextmanager
-def _interruptible(recorder):
-    """Ctrl-C and SIGTERM during the solve mark the recorder: CasADi turns the interrupt into a
-    solver status, and :func:`_run` raises it again instead of returning the start."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-
-    def handler(signum, frame):
-        recorder.interrupted = True
-        raise KeyboardInterrupt(f"signal {signum}")
-
-    previous = {sig: signal.signal(sig, handler) for sig in (signal.SIGINT, signal.SIGTERM)}
-    try:
-        yield
-    finally:
-        for sig, old in previous.items():
-            signal.signal(sig, old)
 
 
 def _passes(setup: _Refinement, theta, f0: float) -> GMM | None:

@@ -320,7 +320,7 @@ def _run_solver(built, problem: SEDSProblem, setup: _Setup, solver: str, log=Non
     args = dict(x0=setup.theta0, p=setup.p, lbx=setup.lbx, ubx=setup.ubx, lbg=problem.lbg,
                 ubg=problem.ubg)
     try:
-        with _interruptible(rec), timed("solve"):
+        with interruptible(rec), timed("solve"):
             if built.log_file is None:
                 sqp_log = _Capture()
                 with contextlib.redirect_stdout(sqp_log):
@@ -398,12 +398,13 @@ def _assemble_result(setup: _Setup, run: _Run, model: GMM, status: str, source: 
 
 
 @contextlib.contextmanager
-def _interruptible(recorder):
+def interruptible(recorder):
     """Ctrl-C and SIGTERM during a solve: mark the recorder and stop the solver.
 
     CasADi checks for Python signals during the solve and ends it with a solver error
     ("NonIpopt_Exception_Thrown"), swallowing the KeyboardInterrupt; the mark lets
-    :func:`solve` raise it again instead of reporting a solver failure.
+    :func:`solve` (and the rollout refinement) raise it again instead of reporting a solver
+    failure.
     """
     import signal
     import threading

@@ -1,4 +1,4 @@
-"""Hostile inputs (issue 19): nothing of the user's is overwritten, no crash, no hang, and every
+"""Hostile inputs: nothing of the user's is overwritten, no crash, no hang, and every
 refusal is one line that names its place.
 
 One row per case, run through the command line in-process (:func:`tests.app.refusals.assert_refused`):

@@ -1,4 +1,4 @@
-"""Each command loads only what it needs (issue 18): ``--help`` and ``--version`` without CasADi,
+"""Each command loads only what it needs: ``--help`` and ``--version`` without CasADi,
 the solve path without python-control, matplotlib or scipy.stats until they are used.  Each
 check runs in a fresh interpreter, since this test session has long loaded everything."""
 

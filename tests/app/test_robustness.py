@@ -2,7 +2,7 @@
 
 Each row builds one input in a fresh folder and runs the command line in-process.  Every row
 checks the exit code, a pattern for the one stderr line, its style (:mod:`tests.app.refusals`)
-and that the folder holds exactly what it held before.  The hostile inputs of issue 19 are the
+and that the folder holds exactly what it held before.  The hostile inputs are the
 table of ``tests/app/test_hostile_inputs.py``.
 """
 
