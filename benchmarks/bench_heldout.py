@@ -58,9 +58,14 @@ CONFIGS = {
                            dict(n_components=6, objective="rollout", lyapunov="learned")),
     "likelihood-k6-auto-validation": ("SEDS-Likelihood, K = 6, P by validation",
                                       dict(n_components=6, lyapunov="auto", select="validation")),
-    "rollout-k6-auto-validation": ("SEDS-Likelihood, K = 6, P by validation, refined by rollouts",
+    "rollout-k6-auto-validation": ("SEDS-Likelihood, K = 6, P by validation, refined by rollouts "
+                                   "(`SEDS()`)",
                                    dict(n_components=6, objective="rollout", lyapunov="auto",
                                         select="validation")),
+    "rollout-kauto-validation": ("SEDS-Likelihood, K in 4, 6, 8 and P by validation, refined by "
+                                 "rollouts",
+                                 dict(n_components="auto", k_range=(4, 8), objective="rollout",
+                                      lyapunov="auto", select="validation")),
 }
 """Configurations by name: a label and the ``SEDS`` parameters."""
 
@@ -221,8 +226,10 @@ def render(stored, tag: str = "") -> str:
            "whose model the verification finds reproduces all 4 training demos. Peak speed ratio: "
            "the largest speed over the data box against the demos' peak; spectral radius: the "
            "largest of the Jacobian over the data box (explicit Euler is stable up to 2 / rho). "
-           "Today `SEDS()` and a problem file that names only its data fit the learned-P "
-           "row's configuration. The published rows are "
+           "`SEDS()` and a problem file that names only its data fit the configuration of the "
+           "row marked `SEDS()` (pooled arrays, which cannot be rolled out: the learned-P row's). "
+           "Fit times were measured beside other benchmarks (the runs' notes), so compare them "
+           "within a row's run. The published rows are "
            "the LPV-DS paper's means (10 repetitions of its code); targets of this project: Vrmse "
            f"<= {TARGETS[0]}, e_dot <= {TARGETS[1]}, DTWD <= {TARGETS[2]}.", "",
            table(["configuration", "shapes", "Vrmse", "e_dot", "DTWD", "DTWD median",

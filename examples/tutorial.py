@@ -69,15 +69,18 @@ print(f"{len(demos.demos)} demos, {demos.n_samples} samples, {demos.n_dims} dime
 # %% [markdown]
 # ## 2. Fit
 #
-# `SEDS()` is the recommended configuration: SEDS-Likelihood with K = 6 Gaussians, and the
-# Lyapunov metric `P` of `V = (xi - xi*)^T P (xi - xi*)` learned with the model. `fit` solves the
-# constrained NLP with Ipopt and then verifies the result; it raises `NotCertifiedError` if the
+# `SEDS()` is the recommended configuration: SEDS-Likelihood with K = 6 Gaussians, the Lyapunov
+# metric `P` of `V = (xi - xi*)^T P (xi - xi*)` (the identity, or learned with the model) chosen
+# by how the model's rollouts reproduce demos left out of the fit, and that fit refined by its
+# rollouts on all the demos. Every fit solves a constrained
+# NLP with Ipopt; `fit` then verifies the result and raises `NotCertifiedError` if the
 # verification refuses the model.
 
 # %%
 t0 = time.perf_counter()
 seds = SEDS().fit(demos)
-print(f"fitted in {time.perf_counter() - t0:.1f} s; solver status {seds.solve_result_.status}")
+print(f"fitted in {time.perf_counter() - t0:.1f} s; K = {seds.n_components_}, solver status "
+      f"{seds.solve_result_.status}")
 print(seds.verification_.statement)
 
 # %% [markdown]

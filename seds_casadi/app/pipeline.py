@@ -88,7 +88,7 @@ def fit_seds_problem(spec: ProblemSpec, demos, log=quiet, log_dir: Path | None =
     record : dict
         solve.json content: the chosen solve's own record plus starts and BIC curve.
     """
-    config = spec.fit_config()
+    config = spec.fit_config(n_demos=len(demos.demos))
     outcome = learn(demos.X, demos.Xd, demos.target, config, log=log, log_dir=log_dir,
                     init_model=load_init_model(spec), demos=demos)
     result = outcome.result
@@ -149,10 +149,12 @@ def run_problem(problem_path: Path, out_dir, log=quiet, force: bool = False,
         kind = spec["objective"]["kind"]
         log(f"data {spec.name!r}: {len(demos.demos)} demos, {demos.n_samples} samples, "
             f"d={demos.n_dims}; objective {kind}")
+        t_fit = time.perf_counter()
         with stage("solve"), timed("fit"):
             fit = fit_em_problem if kind == "em" else fit_seds_problem
             model, record = fit(spec, demos, log, log_dir=run.path)
-        log(f"fitted K={model.n_components} in {record['train_time_s']:.2f} s; verifying")
+        # the whole fit: validation folds and refinement included, not only the chosen solve
+        log(f"fitted K={model.n_components} in {time.perf_counter() - t_fit:.2f} s; verifying")
         with stage("verify"), timed("verify"):
             verification = verify(model, demos, margin=record.get("margin", 0.0),
                                   control_period=record.get("control_period"))

@@ -52,16 +52,27 @@ LYAPUNOV_SOLVES = ("joint", "two-stage")
 """How a learned ``P`` is solved for: jointly with the model (bilinear minors, degree ``2j``),
 or fixed at its start, which makes condition (b) linear in ``A_k`` (as LPV-DS does)."""
 
-RECOMMENDED = {"n_components": 6, "objective": "likelihood", "lyapunov": "learned"}
-"""What ``SEDS()`` with no arguments and a problem file that names only its data get at order
-1: the configuration whose held-out rollouts were best on LASA (docs/benchmarks.md, the
-held-out table: SEDS-Likelihood, K = 6, learned P against the paper's P = I, SEDS-MSE and
-selection by validation). :class:`FitConfig`'s own defaults are the paper's (``P = I``)."""
+RECOMMENDED = {"n_components": 6, "select": "validation", "objective": ROLLOUT, "lyapunov": "auto"}
+"""What ``SEDS()`` with no arguments and a problem file that names only its data get at order 1
+from two or more demos: ``K = 6``, the metric ``P`` (the identity or learned) chosen by the
+rollouts on demos left out of the fit, and that SEDS-Likelihood fit refined by its rollouts:
+the configuration whose held-out rollouts were best on LASA (docs/benchmarks.md, the held-out
+table; ``K`` chosen the same way among 4, 6 and 8 scored better velocities but one shape's
+rollouts went astray). :class:`FitConfig`'s own defaults are the paper's (SEDS-Likelihood,
+``P = I``)."""
+RECOMMENDED_ONE_DEMO = {"n_components": 6, "objective": ROLLOUT, "lyapunov": "learned"}
+"""The same from one demo, which leaves none out: the held-out table's best fixed configuration."""
+RECOMMENDED_POOLED = {"n_components": 6, "objective": "likelihood", "lyapunov": "learned"}
+"""The same from pooled arrays (no demos to roll out): SEDS-Likelihood, ``K = 6``, learned ``P``."""
 RECOMMENDED_ORDER_2 = {"n_components": 6, "objective": "mse", "lyapunov": "identity"}
 """The same at order 2, from the random loop tasks (docs/benchmarks.md, the loop table):
 SEDS-MSE with P = I in the per-block scaled state, over :data:`VELOCITY_SCALES`, made 29 of 40;
 SEDS-Likelihood keeps ``xdot = v`` nearly exact, and with a learned P made the loops but reached
 the target late (2 of the 7 tasks it finished, at about ten times the fit time)."""
+BIC_K_RANGE = (1, 10)
+"""The range of ``K`` that a BIC choice (``n_components = "bic"``) without a range sweeps."""
+VALIDATION_K_RANGE = (4, 8)
+"""The range of ``K`` that a choice by validation without a range tries (4, 6 and 8)."""
 VELOCITY_SCALES = (8.0, 4.0, 16.0, 2.0, 1.0)
 """Order 2: the velocity block's scalar over the RMS speed, one candidate fit each, the one
 whose rollouts reproduce the demos best kept (:func:`~seds_casadi.fit.second_order.fit_state_demos`;
@@ -71,9 +82,73 @@ Loops need a stiff scaling (4-16); a plain spring-like approach needs about 1 (a
 oscillator: DTW per point 0.075 with 4-16 against 0.012 with 1), hence both."""
 
 
-def recommended(order: int) -> dict:
-    """The recommended ``n_components``, ``objective`` and ``lyapunov`` at motion ``order``."""
-    return dict(RECOMMENDED_ORDER_2 if order == 2 else RECOMMENDED)
+def recommended(order: int, n_demos: int | None = None) -> dict:
+    """The recommended configuration at motion ``order``.
+
+    Parameters
+    ----------
+    order : {1, 2}
+    n_demos : int, optional
+        The demos the fit gets: 0 for pooled arrays, None for two or more.
+
+    Returns
+    -------
+    dict
+        ``objective``, ``lyapunov`` and either ``n_components`` or ``k_range`` and ``select``.
+
+    >>> recommended(1, n_demos=0)["objective"]
+    'likelihood'
+    """
+    if order == 2:
+        return dict(RECOMMENDED_ORDER_2)
+    if n_demos == 0:
+        return dict(RECOMMENDED_POOLED)
+    return dict(RECOMMENDED_ONE_DEMO if n_demos == 1 else RECOMMENDED)
+
+
+def fill_recommended(order: int, n_demos: int | None, *, n_components=None, k_range=None,
+                     select=None, objective=None, lyapunov=None) -> dict:
+    """The options left None, filled from :func:`recommended`; what was given is kept.
+
+    Without ``n_components`` and ``k_range`` both, ``K`` is the recommendation's (fixed, or
+    chosen over its range as it selects).  A ``select`` left None is the recommendation's
+    only where there is something to choose by it and the range is not the user's: a given
+    ``k_range`` keeps the paper's BIC.  A ``lyapunov`` left None is the recommendation's; if
+    that is ``"auto"`` but nothing is selected by validation, the one-demo recommendation's.
+
+    Parameters
+    ----------
+    order : {1, 2}
+    n_demos : int, optional
+        As :func:`recommended`.
+    n_components, k_range, select, objective, lyapunov
+        As :class:`FitConfig`; None: not given.
+
+    Returns
+    -------
+    dict
+        The five options, none of them None except one of ``n_components`` and ``k_range``.
+
+    >>> fill_recommended(1, None, n_components=6)["select"]
+    'validation'
+    >>> fill_recommended(1, None, k_range=(1, 10))["select"]
+    'bic'
+    """
+    rec = recommended(order, n_demos)
+    user_range, k_given = k_range is not None, n_components is not None or k_range is not None
+    if not k_given:
+        n_components, k_range = rec.get("n_components"), rec.get("k_range")
+    if select is None:
+        open_metric = lyapunov is None or (isinstance(lyapunov, str) and lyapunov == "auto")
+        chooses = not user_range and (not k_given or open_metric)
+        select = rec.get("select", "bic") if chooses else "bic"
+    if lyapunov is None:
+        lyapunov = rec["lyapunov"]
+        if lyapunov == "auto" and select != "validation":
+            lyapunov = RECOMMENDED_ONE_DEMO["lyapunov"]
+    return {"n_components": n_components, "k_range": k_range, "select": select,
+            "objective": rec["objective"] if objective is None else objective,
+            "lyapunov": lyapunov}
 
 CONSTRAINTS = {
     "n_components": (Integer(1), Nothing()),

@@ -2,6 +2,8 @@
 
 >>> from seds_casadi.fit.estimator import SEDS
 >>> SEDS(n_components=3)._check_params().objective  # None: the recommended for the order
+'rollout'
+>>> SEDS()._check_params(n_demos=0).objective  # pooled arrays: nothing to roll out
 'likelihood'
 >>> SEDS(order=2)._check_params().objective
 'mse'
@@ -16,18 +18,20 @@ import numpy as np
 
 from ..core.exceptions import InputError, NotCertifiedError, NotFittedError
 from ..core.log import progress, quiet
-from ..core.params import Boolean, Integer, IntegerRange, Options, validate
+from ..core.params import Boolean, Integer, IntegerRange, Nothing, Options, validate
 from ..core.types import ArrayLike
 from ..data.demos import Demos, check_samples, origin_attractor
 from ..data.states import state_inputs
 from ..nlp.settings import RATE_BOUND
 from ..verification.verify import verify
 from .config import (
+    BIC_K_RANGE,
     CONSTRAINTS,
-    RECOMMENDED,
     SEED_MAX,
+    VALIDATION_K_RANGE,
     VELOCITY_SCALES,
     FitConfig,
+    fill_recommended,
     recommended,
     seeds_in_range,
 )
@@ -40,15 +44,16 @@ class SEDS:
 
     Parameters
     ----------
-    n_components : int, "auto" or "bic"
+    n_components : int, "auto" or "bic", optional
         ``K``; ``"auto"`` chooses it over ``k_range`` as ``select`` says; ``"bic"`` by BIC
-        (eq. 22) whatever ``select`` is.
+        (eq. 22) whatever ``select`` is.  None: the recommended for the motion order and the
+        data (:func:`~seds_casadi.fit.config.fill_recommended`): ``K = 6``.
     objective : {"likelihood", "mse", "direction", "rollout"}, optional
-        None: the recommended for the motion order
-        (:func:`~seds_casadi.fit.config.recommended`: SEDS-Likelihood at order 1, SEDS-MSE
-        at order 2).
-    k_range : tuple of int
-        Inclusive ``(k_min, k_max)`` for ``n_components="bic"``.
+        None: the recommended (at order 1 the SEDS-Likelihood fit refined by its rollouts,
+        SEDS-Likelihood alone for pooled arrays; SEDS-MSE at order 2).
+    k_range : tuple of int, optional
+        Inclusive ``(k_min, k_max)`` that ``"auto"`` and ``"bic"`` choose ``K`` over (None:
+        4 to 8 for a choice by validation, 1 to 10 for BIC).
     n_starts : int
         EM seeds tried; the best certified result is kept.
     margin : float, optional
@@ -62,9 +67,9 @@ class SEDS:
     lyapunov : {"identity", "learned", "auto"} or array_like, shape (n_dims, n_dims), optional
         The metric ``P`` of ``V = (xi - xi*)^T P (xi - xi*)``: the paper's identity, learned
         from the data with the model, chosen by validation, or a given symmetric positive
-        definite matrix.  None: the recommended for the motion order (learned at order 1, its
-        held-out rollouts were the best on LASA; the identity in the scaled state at order 2,
-        :func:`~seds_casadi.fit.config.recommended`).
+        definite matrix.  None: the recommended (at order 1 chosen by validation between the
+        identity and learned where it selects, learned otherwise; the identity in the scaled
+        state at order 2, :func:`~seds_casadi.fit.config.fill_recommended`).
     lyapunov_solve : {"joint", "two-stage"}
         For ``"learned"``: ``P`` learned jointly with the model, or fixed from the data first.
     solver : {"ipopt", "ipopt-lbfgs", "sqp"}
@@ -99,9 +104,10 @@ class SEDS:
         (None: :data:`~seds_casadi.nlp.settings.DEFAULT_DENSITY_WEIGHT`; 0: eq. 21 alone).
     reg_covar : float
         EM's covariance floor, relative to the data variance.
-    select : {"bic", "validation"}
+    select : {"bic", "validation"}, optional
         With ``n_components="auto"``: ``K`` by BIC, or ``K`` (and with ``lyapunov="auto"`` the
-        metric) by the rollouts on demos left out of the fit (needs ``Demos``).
+        metric) by the rollouts on demos left out of the fit (needs ``Demos``).  None: the
+        recommended (validation where there is ``K`` or ``P`` to choose and two or more demos).
     rate_bound : float
         The components' rates at most this times the data's own rate (RMS speed over RMS
         distance to the target; :data:`~seds_casadi.nlp.settings.RATE_BOUND`).
@@ -124,8 +130,8 @@ class SEDS:
     n_components_ : int
     """
 
-    def __init__(self, n_components: int | str = RECOMMENDED["n_components"],
-                 objective: str | None = None, *, k_range: tuple[int, int] = (1, 10),
+    def __init__(self, n_components: int | str | None = None,
+                 objective: str | None = None, *, k_range: tuple[int, int] | None = None,
                  n_starts: int = 1, margin: float | None = None, encoding: str = "auto",
                  lyapunov: str | ArrayLike | None = None, lyapunov_solve: str = "joint",
                  solver: str = "ipopt", solver_options: dict | None = None, random_state: int = 0,
@@ -133,7 +139,7 @@ class SEDS:
                  verbose: bool = False, n_jobs: int = 1, warm_start: bool = False,
                  initial_guess: str = "regression", order: int = 1,
                  density_weight: float | None = None, control_period: float | None = None,
-                 select: str = "bic", rate_bound: float = RATE_BOUND,
+                 select: str | None = None, rate_bound: float = RATE_BOUND,
                  velocity_scales: tuple[float, ...] = VELOCITY_SCALES):
         self.n_components = n_components
         self.objective = objective
@@ -187,9 +193,11 @@ class SEDS:
         changed = [f"{k}={v!r}" for k, v in self.get_params().items() if _differs(defaults.get(k), v)]
         return f"SEDS({', '.join(changed)})"
 
-    def _check_params(self) -> FitConfig:
-        """Validate every constructor parameter and return the fit's :class:`FitConfig`; each
-        problem is one :class:`InputError`."""
+    def _check_params(self, n_demos: int | None = None) -> FitConfig:
+        """Validate every constructor parameter and return the fit's :class:`FitConfig`, the
+        options left None filled for ``n_demos`` demos (0: pooled arrays; None: two or more,
+        :func:`~seds_casadi.fit.config.fill_recommended`); each problem is one
+        :class:`InputError`."""
         validate(self.get_params(), _ESTIMATOR_CONSTRAINTS)
         if isinstance(self.n_starts, int) and not seeds_in_range(self.random_state, self.n_starts):
             raise InputError(f"Expected random_state + n_starts - 1 <= {SEED_MAX} (2**32 - 1; start s "
@@ -198,20 +206,17 @@ class SEDS:
         if self.order == 2 and self.warm_start:
             raise InputError("Expected warm_start=False with order=2: a warm start from a "
                              "second-order model is not supported")
-        bic = self.n_components in ("bic", "auto")
-        rec = recommended(self.order)
+        filled = fill_recommended(
+            self.order, n_demos, **_k_options(self.n_components, self.k_range, self.select,
+                                              recommended(self.order, n_demos)),
+            objective=self.objective, lyapunov=self.lyapunov)
         return FitConfig(
-            n_components=None if bic else int(self.n_components),
-            k_range=tuple(self.k_range) if bic else None,
-            objective=rec["objective"] if self.objective is None else self.objective,
-            n_starts=self.n_starts, seed=self.random_state, margin=self.margin,
+            **filled, n_starts=self.n_starts, seed=self.random_state, margin=self.margin,
             encoding=self.encoding, lyapunov_solve=self.lyapunov_solve,
-            lyapunov=rec["lyapunov"] if self.lyapunov is None else self.lyapunov,
             solver=self.solver, solver_options=self.solver_options, reg_covar=self.reg_covar,
             initial_guess=self.initial_guess, density_weight=self.density_weight,
             n_jobs=self.n_jobs, order=self.order, control_period=self.control_period,
-            select="bic" if self.n_components == "bic" else self.select, rate_bound=self.rate_bound,
-            velocity_scales=self.velocity_scales)
+            rate_bound=self.rate_bound, velocity_scales=self.velocity_scales)
 
     def fit(self, X: Demos | ArrayLike, Xd: ArrayLike | None = None,
             attractor: ArrayLike | None = None) -> SEDS:
@@ -231,8 +236,9 @@ class SEDS:
         -------
         self
         """
-        config = self._check_params()
+        self._check_params()  # bad parameters before the data are looked at
         X, Xd, attractor, demos = _fit_inputs(X, Xd, attractor, self.order)
+        config = self._check_params(n_demos=0 if demos is None else len(demos.demos))
         init_model = getattr(self, "model_", None) if self.warm_start else None
         outcome = learn(X, Xd, attractor, config, log=progress if self.verbose else quiet,
                         init_model=init_model, demos=demos)
@@ -273,9 +279,30 @@ def _differs(default, value) -> bool:
         return True
 
 
+def _k_options(n_components, k_range, select, rec: dict) -> dict:
+    """``n_components``, ``k_range`` and ``select`` for :func:`fill_recommended` from the
+    estimator's: ``"bic"`` sweeps ``k_range`` (default :data:`BIC_K_RANGE`) by BIC; ``"auto"``
+    chooses over ``k_range`` (default :data:`VALIDATION_K_RANGE`, or :data:`BIC_K_RANGE` for
+    BIC) as ``select`` (default the recommendation's) says; None leaves ``K`` to the
+    recommendation unless ``k_range`` is given.
+
+    >>> _k_options("bic", None, None, {})
+    {'n_components': None, 'k_range': (1, 10), 'select': 'bic'}
+    """
+    if n_components == "bic":
+        return {"n_components": None, "k_range": tuple(k_range or BIC_K_RANGE), "select": "bic"}
+    if n_components == "auto":
+        select = select or rec.get("select", "bic")
+        default = VALIDATION_K_RANGE if select == "validation" else BIC_K_RANGE
+        return {"n_components": None, "k_range": tuple(k_range or default), "select": select}
+    return {"n_components": None if n_components is None else int(n_components),
+            "k_range": None if k_range is None or n_components is not None else tuple(k_range),
+            "select": select}
+
+
 _ESTIMATOR_CONSTRAINTS = {
-    "n_components": (Integer(1), Options(("auto", "bic"))),
-    "k_range": IntegerRange(1),
+    "n_components": (Integer(1), Options(("auto", "bic")), Nothing()),
+    "k_range": (IntegerRange(1), Nothing()),
     "random_state": CONSTRAINTS["seed"],
     "require_certified": Boolean(),
     "verbose": Boolean(),

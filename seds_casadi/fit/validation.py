@@ -25,8 +25,9 @@ SELECTIONS = ("bic", "validation")
 """``[model] select``: ``K`` by BIC (eq. 22), or ``K`` and ``P`` by validation on left-out demos."""
 VALIDATION_FOLDS = 2
 """Left-out demos (one per fold), spread over the demos."""
-VALIDATION_MAX_KS = 4
-"""At most this many ``K`` of the range are tried, evenly spread."""
+VALIDATION_MAX_KS = 3
+"""At most this many ``K`` of the range are tried, evenly spread (each costs a fit per fold
+and metric)."""
 VALIDATION_METRICS = ("identity", "learned")
 """The metrics tried when ``lyapunov = "auto"``."""
 
@@ -58,8 +59,8 @@ def validation_ks(k_range: tuple, n_max: int = VALIDATION_MAX_KS) -> list[int]:
     k_range : tuple (k_min, k_max)
     n_max : int
 
-    >>> validation_ks((1, 10))
-    [1, 4, 7, 10]
+    >>> validation_ks((4, 8))
+    [4, 6, 8]
     """
     lo, hi = k_range
     return sorted({int(round(x)) for x in np.linspace(lo, hi, min(n_max, hi - lo + 1))})

@@ -42,6 +42,7 @@ from ..fit.config import (
     FIT_OBJECTIVES,
     SEED_MAX,
     FitConfig,
+    fill_recommended,
     recommended,
     seeds_in_range,
 )
@@ -98,7 +99,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "n_starts": Key(CONSTRAINTS["n_starts"], 1),
         "init": Key(Text()),
         "initial_guess": Key(CONSTRAINTS["initial_guess"], FitConfig.initial_guess),
-        "select": Key(CONSTRAINTS["select"], FitConfig.select),
+        "select": Key(CONSTRAINTS["select"]),
         "velocity_scales": Key(CONSTRAINTS["velocity_scales"], list(FitConfig.velocity_scales)),
     },
     "objective": {
@@ -151,21 +152,33 @@ class ProblemSpec:
         data = self.sections["data"]
         return data.get("name") or data.get("shape") or Path(data.get("path") or self.path).stem
 
-    def fit_config(self) -> FitConfig:
-        """The :class:`~seds_casadi.fit.config.FitConfig` of a SEDS kind (not ``"em"``)."""
+    def fit_config(self, n_demos: int | None = None) -> FitConfig:
+        """The :class:`~seds_casadi.fit.config.FitConfig` of a SEDS kind (not ``"em"``), what
+        the file leaves out filled for the data (:func:`~seds_casadi.fit.config.fill_recommended`).
+
+        Parameters
+        ----------
+        n_demos : int, optional
+            The demos the data hold; None: two or more.
+        """
         m, c, sv = self["model"], self["constraints"], self["solver"]
         options = self["solver.sqp"] if sv["name"] == "sqp" else self["solver.ipopt"]
+        # a warm start has its K and leaves no demo out: the recommendation without validation
+        filled = fill_recommended(self["data"]["order"], 1 if m["init"] else n_demos,
+                                  n_components=m["n_components"], k_range=m["k_range"],
+                                  select=m["select"], objective=self["objective"]["kind"],
+                                  lyapunov=c["lyapunov"])
+        if m["init"]:
+            filled.update(n_components=None, k_range=None)
         try:
             return FitConfig(
-                n_components=m["n_components"], k_range=m["k_range"],
-                objective=self["objective"]["kind"], n_starts=m["n_starts"], seed=m["seed"],
-                margin=c["margin"],
-                encoding=c["encoding"], lyapunov=c["lyapunov"], lyapunov_solve=c["lyapunov_solve"],
+                **filled, n_starts=m["n_starts"], seed=m["seed"], margin=c["margin"],
+                encoding=c["encoding"], lyapunov_solve=c["lyapunov_solve"],
                 solver=sv["name"], solver_options=dict(options) or None, reg_covar=m["reg_covar"],
                 initial_guess=m["initial_guess"], density_weight=self["objective"]["density_weight"],
                 n_jobs=sv["n_jobs"], order=self["data"]["order"],
-                control_period=c["control_period"], select=m["select"],
-                rate_bound=c["rate_bound"], velocity_scales=m["velocity_scales"])
+                control_period=c["control_period"], rate_bound=c["rate_bound"],
+                velocity_scales=m["velocity_scales"])
         except InputError as exc:
             raise ProblemFileError(f"{self.path}: {exc}") from None
 
@@ -340,8 +353,9 @@ def _check_components(spec: ProblemSpec) -> None:
     if model["init"] is None:
         if model["n_components"] is not None and model["k_range"] is not None:
             raise ProblemFileError(f"{path}: [model]: expected one of n_components or k_range, got both")
-        if model["n_components"] is None and model["k_range"] is None:
-            model["n_components"] = recommended(spec["data"]["order"])["n_components"]
+        if model["n_components"] is None and model["k_range"] is None and \
+                spec["objective"]["kind"] == "em":  # SEDS kinds: fit_config fills K with the data
+            model["n_components"] = recommended(spec["data"]["order"], n_demos=0)["n_components"]
         return
     if spec["objective"]["kind"] == "em":
         raise ProblemFileError(f"{path}: [model] init: expected a SEDS kind (likelihood, mse, "
@@ -353,12 +367,10 @@ def _check_components(spec: ProblemSpec) -> None:
 
 
 def _fill_recommended(spec: ProblemSpec) -> None:
-    """``[objective] kind`` and ``[constraints] lyapunov`` the file leaves out: the recommended
-    for its motion order (:func:`~seds_casadi.fit.config.recommended`)."""
-    rec = recommended(spec["data"]["order"])
-    spec["objective"]["kind"] = spec["objective"]["kind"] or rec["objective"]
-    if spec["constraints"]["lyapunov"] is None:
-        spec["constraints"]["lyapunov"] = rec["lyapunov"]
+    """``[objective] kind`` the file leaves out: the recommended for its motion order
+    (:func:`~seds_casadi.fit.config.recommended`; the same for any number of demos).  ``K``,
+    ``select`` and ``lyapunov`` are filled when the data are known (:meth:`ProblemSpec.fit_config`)."""
+    spec["objective"]["kind"] = spec["objective"]["kind"] or recommended(spec["data"]["order"])["objective"]
 
 
 CONSISTENCY_CHECKS = (_fill_recommended, _check_data_source, _check_solver_sections,

@@ -16,7 +16,8 @@ DEMOS = synthetic_nonlinear([[3.0, 0.5], [-1.0, 3.0], [2.0, -2.5]], n_steps=150,
 
 @pytest.fixture(scope="module")
 def fitted():
-    return SEDS(n_components=3).fit(DEMOS)
+    # the configuration pooled arrays get by default (fit.config.RECOMMENDED_POOLED)
+    return SEDS(n_components=3, objective="likelihood", lyapunov="learned").fit(DEMOS)
 
 
 def test_estimator_returns_certified_accurate_model(fitted):
@@ -32,7 +33,9 @@ def test_estimator_returns_certified_accurate_model(fitted):
 
 
 def test_fit_with_arrays_matches_fit_with_demos(fitted):
+    # pooled arrays cannot be rolled out or left out by demo: the default falls back to fitted's
     other = SEDS(n_components=3).fit(DEMOS.X, DEMOS.Xd, attractor=DEMOS.target)
+    assert other.solve_result_.info.get("rollout_start") is None
     np.testing.assert_allclose(other.model_.means, fitted.model_.means, rtol=1e-6, atol=1e-8)
 
 
@@ -73,7 +76,7 @@ def test_unknown_keyword_arguments_are_rejected():
     ({}, (DEMOS.X,), "Expected Xd"),
     ({}, (DEMOS.X, DEMOS.Xd[:-1]), "Xd with shape"),
     ({}, (DEMOS.X, DEMOS.Xd, [0.0]), "attractor with shape"),
-    ({"density_weight": 1e-3}, (DEMOS,), "density_weight = 0 for objective 'likelihood'"),
+    ({"density_weight": 1e-3}, (DEMOS,), "density_weight = 0 for objective 'rollout'"),
     ({"objective": "mse", "density_weight": -1.0}, (DEMOS,), "density_weight as a finite number >= 0"),
 ])
 def test_bad_fit_inputs(kwargs, args, match):

@@ -274,10 +274,10 @@ def test_order_2_defaults_are_its_own_recommended_configuration(tmp_path):
     assert SEDS(order=2, objective="likelihood")._check_params().objective == "likelihood"
     # a problem file that names only its data gets the same
     data_only = write(tmp_path, '[data]\nsource = "lasa"\nshape = "Sine"\norder = 2\n')
-    spec = parse_problem(data_only)
-    assert (spec["objective"]["kind"], spec["constraints"]["lyapunov"]) == (
+    filled = parse_problem(data_only).fit_config()
+    assert (filled.objective, filled.lyapunov) == (
         RECOMMENDED_ORDER_2["objective"], RECOMMENDED_ORDER_2["lyapunov"])
-    assert spec.fit_config().velocity_scales == VELOCITY_SCALES
+    assert filled.velocity_scales == VELOCITY_SCALES
     with pytest.raises(InputError, match="velocity_scales"):
         SEDS(order=2, velocity_scales=(8.0, 0.0))._check_params()
 

@@ -23,7 +23,8 @@ def test_folds_leave_one_spread_demo_out_each():
 
 
 def test_ks_are_spread_over_the_range_with_its_ends():
-    assert validation_ks((1, 10)) == [1, 4, 7, 10]
+    assert validation_ks((1, 10)) == [1, 6, 10]
+    assert validation_ks((1, 10), n_max=4) == [1, 4, 7, 10]
     assert validation_ks((3, 4)) == [3, 4]
     assert validation_ks((5, 5)) == [5]
 
