@@ -2,9 +2,10 @@
 worker processes: the whole command's wall time, with and without ``--no-report``.
 
 Each shape gets a problem file that names only its data (protocol P1), like
-``problems/lasa_angle_default.toml``, so the fit is ``fit.config.RECOMMENDED`` (SEDS-Likelihood,
-K = 6, the Lyapunov metric learned).  The command runs as a new process, timed from outside;
-per run, ``batch.json``'s ``time_s`` (the worker's time for that problem file).
+``problems/lasa_angle_default.toml``, so the fit is ``fit.config.RECOMMENDED`` of the tree that
+runs; the rows keep which it was, so earlier recommendations stay in the table.  The command
+runs as a new process, timed from outside; per run, ``batch.json``'s ``time_s`` (the worker's
+time for that problem file).
 
 Usage: python benchmarks/bench_batch.py [--jobs 2] [--render-only] [--no-write]
 """
@@ -22,8 +23,9 @@ import time
 from pathlib import Path
 
 from _common import ROOT, header, table, write_section
-from _results import RESULTS, load, save
+from _results import RESULTS, load, store
 from seds_casadi.data.lasa import lasa_names
+from seds_casadi.fit.config import RECOMMENDED
 
 PATH = RESULTS / "bench_batch.json"
 PROBLEM = """[data]
@@ -58,17 +60,23 @@ def run_batch(jobs: int, report: bool) -> dict:
             "sum_task_s": sum(r["time_s"] for r in rows)}
 
 
+def recommended_label() -> str:
+    """``fit.config.RECOMMENDED`` as the table names it, e.g. ``n_components 6, ...``."""
+    return ", ".join(f"{k} {v}" for k, v in RECOMMENDED.items())
+
+
 def render(stored) -> str:
-    body = [["full report" if r["report"] else "--no-report", r["jobs"], r["n"], r["wall_s"],
-             r["median_task_s"], r["sum_task_s"], r["certified"], r["exit_code"]]
+    body = [[r["configuration"], "full report" if r["report"] else "--no-report", r["jobs"], r["n"],
+             r["wall_s"], r["median_task_s"], r["sum_task_s"], r["certified"], r["exit_code"]]
             for r in stored.rows]
     return "\n\n".join([
         "## The 30 LASA shapes in `seds-casadi batch` (bench_batch.py)", header(stored.runs_of()),
-        "The recommended configuration (problem files that name only their data: "
-        "SEDS-Likelihood, K = 6, learned P), `seds-casadi batch --jobs 2`, one process timed "
+        "The recommended configuration of the tree that ran (problem files that name only their "
+        "data; `fit.config.RECOMMENDED`: today the first rows', SEDS-Likelihood, K = 6, P by "
+        "validation, refined by rollouts), `seds-casadi batch --jobs 2`, one process timed "
         "from outside; `task s` is a worker's time per problem file (`batch.json`).",
-        table(["report", "jobs", "problems", "wall s", "median task s", "sum of tasks s",
-               "certified", "batch exit code"], body)])
+        table(["recommended configuration", "report", "jobs", "problems", "wall s",
+               "median task s", "sum of tasks s", "certified", "batch exit code"], body)])
 
 
 def main() -> None:
@@ -79,11 +87,10 @@ def main() -> None:
     ap.add_argument("--note", default="")
     args = ap.parse_args()
     if not args.render_only:
-        rows = []
         for report in (True, False):
-            rows.append(run_batch(args.jobs, report))
-            print(rows[-1], flush=True)
-        save(PATH, rows, note=args.note)
+            row = dict(run_batch(args.jobs, report), configuration=recommended_label())
+            print(row, flush=True)
+            store(PATH, {k: row[k] for k in ("configuration", "report", "jobs")}, row, args.note)
     text = render(load(PATH))
     print(text)
     if not args.no_write:
