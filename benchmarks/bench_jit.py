@@ -45,11 +45,10 @@ def terms_hessian(pb, T: int):
     import casadi as ca
 
     from seds_casadi.nlp.lagrangian import stability_symbols, structured_hessian
-    from seds_casadi.nlp.layout import ParameterVector
     from seds_casadi.nlp.objectives import component_terms
 
     layout, p = pb.layout, pb.nlp["p"]
-    pv = ParameterVector(layout.n_dims, T)
+    pv = pb.parameter_vector
     X, Xd, xs, _, margin = pv.split(p)
     theta_sx, stab_sx = ca.SX.sym("theta", layout.size), stability_symbols(layout)
     terms, g = component_terms(theta_sx, layout, pb.cov_floor, stab_sx[0], pb.delta, stab_sx[1])

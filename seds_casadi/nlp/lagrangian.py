@@ -15,9 +15,8 @@ import casadi as ca
 from .jit import compiled
 from .layout import Layout
 from .natural import (
-    feature_functions,
-    gating_feature_functions,
     gram_scatter,
+    likelihood_sample_weights,
     mse_natural_parameters,
     mse_sample_gradient,
     mse_sample_loss,
@@ -26,7 +25,6 @@ from .natural import (
     n_features,
     n_gating_features,
     natural_parameters,
-    pair_weights,
 )
 from .objectives import sample_derivatives_function
 
@@ -50,6 +48,8 @@ class ObjectiveGraph:
         Upper-triangle (Ipopt) and full (sqpmethod) Hessian of the Lagrangian.
     gauss_newton : callable or None
         Builds the Gauss-Newton pair (MSE only).
+    f_solver : casadi.MX or None
+        ``f`` as the solver evaluates it, with compiled kernels and no derivatives (None: ``f``).
     """
 
     f: ca.MX
@@ -57,6 +57,7 @@ class ObjectiveGraph:
     grad_f: ca.Function | None
     hessians: tuple
     gauss_newton: Callable | None = None
+    f_solver: ca.MX | None = None
 
 
 def _grad_f_function(theta, p, f, grad) -> ca.Function:
@@ -78,31 +79,40 @@ Gram product at d = 4 (495 moments, K = 7) took 3.5 ms against CasADi's referenc
 numbers the LASA tables hold (docs/benchmarks.md, scaling)."""
 
 
-def sample_product(A, B, n_dims: int):
-    """``A B^T`` over the samples (the columns of both): BLAS from :data:`BLAS_MIN_DIMS` on."""
+def data_product(A, B, n_dims: int):
+    """``A B`` of matrices as long as the data (``T`` columns): BLAS from :data:`BLAS_MIN_DIMS`
+    on."""
     if n_dims >= BLAS_MIN_DIMS:
         try:
-            return ca.mtimes(A, B.T, "classic")
+            return ca.mtimes(A, B, "classic")
         except (TypeError, NotImplementedError):  # a CasADi before BLAS plugins (3.8)
             pass
-    return A @ B.T
+    return A @ B
 
 
-def _sample_sums(vr, X, Xd, xs, n_dims: int, K: int, T: int) -> tuple:
+def sample_product(A, B, n_dims: int):
+    """``A B^T`` over the samples (the columns of both), as :func:`data_product`."""
+    return data_product(A, B.T, n_dims)
+
+
+def _sample_sums(vr, psi, psi4, n_dims: int, K: int, T: int,
+                 kernel: ca.Function | None = None) -> tuple:
     """Over ``T`` samples: ``sum_t logsumexp(eta_t)``, ``psi h^T`` (n_f, K) and the Gram matrix
-    ``psi4 pairs(h)^T`` of the likelihood, with ``eta = R^T psi`` and ``h = softmax(eta)``."""
-    feats, moments = (fn.map(fn.name(), "serial", T, [2], []) for fn in feature_functions(n_dims))
+    ``psi4 pairs(h)^T`` of the likelihood, with ``eta = R^T psi`` and ``h = softmax(eta)``.
+
+    ``psi``, ``psi4`` are the data features (:func:`seds_casadi.nlp.natural.data_features`);
+    ``kernel`` the per-sample ``eta -> (h, w)`` (default: interpreted).
+    """
+    kernel = likelihood_sample_weights(K) if kernel is None else kernel
     eta = ca.SX.sym("eta", K)
     lse = ca.Function("lse", [eta], [ca.logsumexp(eta)]).map("lse", "serial", T, [], [0])
-    soft = ca.Function("softmax", [eta], [ca.exp(eta - ca.logsumexp(eta))]).map(T)
-    psi, psi4 = feats(X, Xd, xs), moments(X, Xd, xs)
-    eta_t = ca.reshape(vr, n_features(n_dims), K).T @ psi  # (K, T)
-    h_t = soft(eta_t)
-    return lse(eta_t), psi @ h_t.T, sample_product(psi4, pair_weights(K).map(T)(h_t), n_dims)
+    eta_t = data_product(ca.reshape(vr, n_features(n_dims), K).T, psi, n_dims)  # (K, T)
+    h_t, w_t = kernel.map("likelihood_samples", "serial", T, [], [])(eta_t)
+    return lse(eta_t), sample_product(psi, h_t, n_dims), sample_product(psi4, w_t, n_dims)
 
 
-def blocked_sample_sums(vr, X, Xd, xs, n_dims: int, K: int, T: int,
-                        block: int | None = None) -> tuple:
+def blocked_sample_sums(vr, psi, psi4, n_dims: int, K: int, T: int, block: int | None = None,
+                        kernel: ca.Function | None = None) -> tuple:
     """:func:`_sample_sums` summed over blocks of ``block`` samples and the remainder; one
     block when ``T <= block``.
 
@@ -110,11 +120,13 @@ def blocked_sample_sums(vr, X, Xd, xs, n_dims: int, K: int, T: int,
     ----------
     vr : casadi.MX, shape (n_f K, 1)
         ``vec R``, the natural parameters.
-    X, Xd : casadi.MX, shape (n_dims, T)
-    xs : casadi.MX, shape (n_dims, 1)
+    psi, psi4 : casadi.MX, shape (n_f, T) and (n_q, T)
+        The data features.
     n_dims, K, T : int
     block : int, optional
         Samples per block (default :data:`SAMPLE_BLOCK`).
+    kernel : casadi.Function, optional
+        The per-sample ``eta -> (h, w)`` (:func:`_sample_sums`).
 
     Returns
     -------
@@ -124,27 +136,29 @@ def blocked_sample_sums(vr, X, Xd, xs, n_dims: int, K: int, T: int,
     """
     block = SAMPLE_BLOCK if block is None else block
     if T <= block:
-        return _sample_sums(vr, X, Xd, xs, n_dims, K, T)
+        return _sample_sums(vr, psi, psi4, n_dims, K, T, kernel)
     n_blocks, rest = divmod(T, block)
-    ins = [ca.MX.sym("vr", vr.shape[0]), ca.MX.sym("X", n_dims, block),
-           ca.MX.sym("Xd", n_dims, block), ca.MX.sym("xs", n_dims)]
-    parts = _sample_sums(*ins, n_dims, K, block)
+    ins = [ca.MX.sym("vr", vr.shape[0]), ca.MX.sym("psi", psi.shape[0], block),
+           ca.MX.sym("psi4", psi4.shape[0], block)]
+    parts = _sample_sums(*ins, n_dims, K, block, kernel)
     full = n_blocks * block
     # one map per sum, so that the objective's and the gradient's graphs skip the Gram matrix
     sums = [ca.Function(f"likelihood_block_{i}", ins, [part]).map(
-        f"likelihood_blocks_{i}", "serial", n_blocks, [0, 3], [0])(vr, X[:, :full], Xd[:, :full], xs)
+        f"likelihood_blocks_{i}", "serial", n_blocks, [0], [0])(vr, psi[:, :full], psi4[:, :full])
         for i, part in enumerate(parts)]
     if rest:
-        tail = _sample_sums(vr, X[:, full:], Xd[:, full:], xs, n_dims, K, rest)
+        tail = _sample_sums(vr, psi[:, full:], psi4[:, full:], n_dims, K, rest, kernel)
         sums = [a + b for a, b in zip(sums, tail, strict=True)]
     return tuple(sums)
 
 
-def likelihood_graph(layout: Layout, T: int, theta, p, X, Xd, xs, floor: float, delta: float,
-                     stab_mx: tuple) -> ObjectiveGraph:
+def likelihood_graph(layout: Layout, T: int, theta, p, xs, psi, psi4, floor: float,
+                     delta: float, stab_mx: tuple) -> ObjectiveGraph:
     """Objective, constraints, gradient and a structured exact Hessian of the Lagrangian (MX).
 
-    ``stab_mx`` is ``(margin, vec P)`` taken from ``p``.
+    ``xs`` (the attractor), the data features ``psi``, ``psi4`` and ``stab_mx`` ``(margin,
+    vec P)`` are taken from ``p``.  The gradient and the Hessian evaluate the per-sample
+    weights with a compiled kernel (:mod:`seds_casadi.nlp.jit`).
     """
     K = layout.n_components
     th, xs_sx = ca.SX.sym("theta", layout.size), ca.SX.sym("xs", layout.n_dims)
@@ -162,7 +176,8 @@ def likelihood_graph(layout: Layout, T: int, theta, p, X, Xd, xs, floor: float, 
     scatter = gram_scatter(2 * layout.n_dims + 1, K)
 
     vr, g_mx = r_fun(theta, xs, *stab_mx)
-    lse_sum, psi_h, gram = blocked_sample_sums(vr, X, Xd, xs, layout.n_dims, K, T)
+    lse_sum, psi_h, gram = blocked_sample_sums(vr, psi, psi4, layout.n_dims, K, T,
+                                               kernel=compiled(likelihood_sample_weights(K)))
     f = -lse_sum / T
 
     lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", ng)
@@ -191,8 +206,8 @@ def _terms_curvature(theta_sx, stab_sx, terms, g) -> ca.Function:
                        [ca.hessian(ca.dot(a_sx, terms) + ca.dot(lam_sx, g), theta_sx)[0]])
 
 
-def mse_graph(layout: Layout, T: int, theta, p, X, Xd, xs, floor: float, delta: float,
-              stab_mx: tuple, density_weight: float) -> ObjectiveGraph:
+def mse_graph(layout: Layout, T: int, theta, p, X, Xd, xs, phi, phi4, floor: float,
+              delta: float, stab_mx: tuple, density_weight: float) -> ObjectiveGraph:
     """Objective, constraints, gradient and exact Hessian of the MSE Lagrangian through the natural
     parameters ``N = [vec S; vec A]`` (:func:`seds_casadi.nlp.natural.mse_natural_parameters`).
 
@@ -216,10 +231,8 @@ def mse_graph(layout: Layout, T: int, theta, p, X, Xd, xs, floor: float, delta: 
     mg, pm = stability_symbols(layout)
     N_sx, g_sx = mse_natural_parameters(th, xs_sx, layout, floor, mg, delta, pm)
     inputs = [th, xs_sx, mg, pm]
-    phi, phi4 = (fn.map(fn.name(), "serial", T, [1], [])(X, xs)
-                 for fn in gating_feature_functions(d))
     N, g_mx = ca.Function("mse_natural", inputs, [N_sx, g_sx])(theta, xs, *stab_mx)
-    logits = ca.reshape(N[:n_s], n_g, K).T @ phi  # (K, T)
+    logits = data_product(ca.reshape(N[:n_s], n_g, K).T, phi, d)  # (K, T)
     loss = mse_sample_loss(layout, density_weight).map("mse_samples", "serial", T, [2, 4], [0])
     f = loss(X, Xd, xs, logits, N[n_s:]) / T
     jac = ca.Function("mse_natural_jac", inputs, [ca.jacobian(N_sx, th)])(theta, xs, *stab_mx)
@@ -232,7 +245,7 @@ def mse_graph(layout: Layout, T: int, theta, p, X, Xd, xs, floor: float, delta: 
         "mse_gradient", "serial", T, [2, 4], [0, 2])
 
     def in_n(g_s, g_a):  # a gradient in N from the per-sample weights of phi and vec A
-        return ca.vertcat(ca.vec(phi @ g_s.T), g_a) / T
+        return ca.vertcat(ca.vec(sample_product(phi, g_s, d)), g_a) / T
 
     loss_sum, g_s, g_a = gradient(X, Xd, xs, logits, N[n_s:])
     grad = vjp(theta, xs, *stab_mx, in_n(g_s, g_a))
@@ -250,7 +263,7 @@ def mse_graph(layout: Layout, T: int, theta, p, X, Xd, xs, floor: float, delta: 
         return _lagrangian_functions(theta, p, lam_f, lam_g, hess)
 
     return ObjectiveGraph(f, g_mx, _grad_f_function(theta, p, loss_sum / T, grad), hessians(False),
-                          lambda: hessians(True))
+                          lambda: hessians(True), f_solver=loss_sum / T)
 
 
 def structured_hessian(layout: Layout, T: int, theta, p, X, Xd, xs, theta_sx, stab_sx, stab_mx,

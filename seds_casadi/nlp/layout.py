@@ -87,37 +87,63 @@ class Layout:
 
 @dataclass(frozen=True)
 class ParameterVector:
-    """The NLP parameter vector ``p = [vec X_s (d x T), vec Xd_s, xi*_s, vec P (d^2), margin_s]``.
+    """The NLP parameter vector
+    ``p = [vec X_s (d x T), vec Xd_s, vec F_1 (n_1 x T), ..., xi*_s, vec P (d^2), margin_s]``.
 
     The data, attractor, a fixed metric ``P`` and the scaled margin are parameters, so one
     built solver serves every data set of one size, every initial guess and every fixed ``P``.
+    The blocks ``F_i`` hold the objective's per-sample features of the data
+    (:func:`seds_casadi.nlp.natural.data_features`; ``feature_rows`` their rows), formed once
+    per data set rather than at every evaluation of the objective and its derivatives.
     """
 
     n_dims: int
     n_samples: int
+    feature_rows: tuple = ()
 
     @property
     def size(self) -> int:
-        d, T = self.n_dims, self.n_samples
-        return 2 * d * T + d + d * d + 1
+        d = self.n_dims
+        return self._tail + d + d * d + 1
+
+    @property
+    def _tail(self) -> int:
+        """Where ``xi*_s`` starts."""
+        return (2 * self.n_dims + sum(self.feature_rows)) * self.n_samples
 
     def split(self, p):
         """``(X (d, T), Xd (d, T), xs (d), P (d, d), margin)`` views of a symbolic ``p``."""
         import casadi as ca
 
         d, T = self.n_dims, self.n_samples
-        n = d * T
-        return (ca.reshape(p[:n], d, T), ca.reshape(p[n:2 * n], d, T), p[2 * n:2 * n + d],
-                ca.reshape(p[2 * n + d:2 * n + d + d * d], d, d), p[-1])
+        n, t = d * T, self._tail
+        return (ca.reshape(p[:n], d, T), ca.reshape(p[n:2 * n], d, T), p[t:t + d],
+                ca.reshape(p[t + d:t + d + d * d], d, d), p[-1])
+
+    def features(self, p) -> tuple:
+        """The blocks ``F_i`` (feature_rows[i], T), views of a symbolic ``p``."""
+        import casadi as ca
+
+        T, start, out = self.n_samples, 2 * self.n_dims * self.n_samples, []
+        for rows in self.feature_rows:
+            out.append(ca.reshape(p[start:start + rows * T], rows, T))
+            start += rows * T
+        return tuple(out)
 
     def metric_part(self, p):
         """``vec P`` and the margin: what the per-component terms depend on."""
-        d, T = self.n_dims, self.n_samples
-        return p[2 * d * T + d:2 * d * T + d + d * d], p[-1]
+        t, d = self._tail, self.n_dims
+        return p[t + d:t + d + d * d], p[-1]
 
     def assemble(self, Xs: np.ndarray, Xds: np.ndarray, xs: np.ndarray, P: np.ndarray,
-                 margin_s: float) -> np.ndarray:
-        """Numeric ``p`` from scaled data ``(T, d)``, attractor, ``P`` and scaled margin."""
+                 margin_s: float, features: tuple = ()) -> np.ndarray:
+        """Numeric ``p`` from scaled data ``(T, d)``, attractor, ``P``, scaled margin and the
+        feature blocks ``(feature_rows[i], T)``."""
         P = np.asarray(P, float)
-        return np.concatenate([Xs.ravel(), Xds.ravel(), xs, P.ravel(order="F"), [margin_s]])
-
+        shapes = tuple(np.shape(F) for F in features)
+        if shapes != tuple((rows, self.n_samples) for rows in self.feature_rows):
+            raise InputError(f"Expected feature blocks of rows {self.feature_rows} by "
+                             f"{self.n_samples} samples, got shapes {shapes}")
+        blocks = [np.asarray(F, float).ravel(order="F") for F in features]
+        return np.concatenate([Xs.ravel(), Xds.ravel(), *blocks, xs, P.ravel(order="F"),
+                               [margin_s]])

@@ -19,6 +19,7 @@ The Hessian in ``theta`` follows by the chain rule through the small map ``theta
 from __future__ import annotations
 
 import casadi as ca
+import numpy as np
 
 from ..core.exceptions import InputError
 from .layout import Layout
@@ -67,6 +68,52 @@ def _feature_functions(name: str, inputs: list, u) -> tuple[ca.Function, ca.Func
     names = [str(v) for v in inputs]
     return (ca.Function(name, inputs, [psi], names, ["psi"]),
             ca.Function(name + "_moments", inputs, [psi4], names, ["psi4"]))
+
+
+def _feature_rows(U: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Numeric ``(psi, psi4)`` of :func:`_feature_functions` for the columns of ``U``
+    (n_u, T): the same products of the same numbers, so the same values to the last bit."""
+    n = U.shape[0]
+    psi = [U[a] * U[b] for a in range(n) for b in range(a, n)]
+    return np.array(psi), np.array([psi[a] * psi[b] for a, b in _quartic_index(n)[0]])
+
+
+def data_feature_rows(objective: str, n_dims: int) -> tuple[int, ...]:
+    """Rows of the blocks of :func:`data_features` (none for the direction objective)."""
+    n_u = {"likelihood": 2 * n_dims + 1, "mse": n_dims + 1}.get(objective)
+    if n_u is None:
+        return ()
+    return n_u * (n_u + 1) // 2, len(_quartic_index(n_u)[0])
+
+
+def data_features(objective: str, Xs: np.ndarray, Xds: np.ndarray, xs: np.ndarray) -> tuple:
+    """The objective's per-sample features of the data, computed once per data set.
+
+    They depend on the data only, so the NLP takes them as parameters instead of forming them
+    at every evaluation.  Likelihood: ``(psi, psi4)`` of ``u = [x - xs; xd; 1]``
+    (:func:`feature_functions`); MSE: ``(phi, phi4)`` of ``u = [x - xs; 1]``
+    (:func:`gating_feature_functions`); direction: none.
+
+    Parameters
+    ----------
+    objective : str
+    Xs, Xds : ndarray, shape (T, n_dims)
+        Scaled positions and velocities.
+    xs : ndarray, shape (n_dims,)
+        Scaled attractor.
+
+    Returns
+    -------
+    tuple of ndarray
+        Shapes ``(rows, T)``, rows from :func:`data_feature_rows`.
+    """
+    E = (Xs - xs).T
+    ones = np.ones((1, Xs.shape[0]))
+    if objective == "likelihood":
+        return _feature_rows(np.vstack([E, Xds.T, ones]))
+    if objective == "mse":
+        return _feature_rows(np.vstack([E, ones]))
+    return ()
 
 
 def _quadratic_coefficients(Q, const) -> ca.SX:
@@ -159,6 +206,15 @@ def gram_scatter(n_u: int, n_components: int) -> ca.DM:
     n_f = n_u * (n_u + 1) // 2
     n_q = len(_quartic_index(n_u)[0])
     return _scatter(n_f * K, n_q * K * (K + 1) // 2, _gram_entries(n_u, K))
+
+
+def likelihood_sample_weights(n_components: int) -> ca.Function:
+    """Per-sample ``eta (K) -> (h = softmax(eta), w)``, ``w`` the pair weights of
+    :func:`pair_weights`: the likelihood's gradient and Hessian in one kernel."""
+    eta = ca.SX.sym("eta", n_components)
+    h = ca.exp(eta - ca.logsumexp(eta))
+    return ca.Function("likelihood_weights", [eta], [h, pair_weights(n_components)(h)],
+                       ["eta"], ["h", "w"])
 
 
 def pair_weights(n_components: int) -> ca.Function:

@@ -20,6 +20,7 @@ from ..core.exceptions import InputError
 from ..model.encodings import resolve_encoding
 from .lagrangian import ObjectiveGraph, likelihood_graph, mse_graph, stability_symbols, structured_hessian
 from .layout import OBJECTIVES, P_ROLES, Layout, ParameterVector
+from .natural import data_feature_rows, data_features
 from .objectives import component_terms, constraint_bounds, sample_function
 from .scaling import Scaling
 from .settings import (
@@ -57,6 +58,9 @@ class SEDSProblem:
         Builds the Gauss-Newton pair (MSE).
     grad_f : casadi.Function, optional
         ``(x, p) -> (f, grad f)`` from the structure.
+    solver_f : casadi.MX, optional
+        The objective as the solver evaluates it (compiled kernels, no derivatives; None:
+        ``nlp["f"]``).
 
     Attributes
     ----------
@@ -90,6 +94,7 @@ class SEDSProblem:
     hess_full: ca.Function | None = None  # symmetric, for sqpmethod
     gauss_newton_builder: object = None  # builds the (triu, full) Gauss-Newton Hessian, MSE only
     grad_f: ca.Function | None = None  # (x, p) -> (f, grad f) from the structure, for Ipopt
+    solver_f: ca.MX | None = None  # nlp["f"] with compiled kernels, for the solver
     _solvers: dict = field(default_factory=dict, repr=False)
     _gauss_newton: tuple | None = field(default=None, repr=False)
 
@@ -115,7 +120,14 @@ class SEDSProblem:
 
     @property
     def parameter_vector(self) -> ParameterVector:
-        return ParameterVector(self.layout.n_dims, self.n_samples)
+        d = self.layout.n_dims
+        return ParameterVector(d, self.n_samples, data_feature_rows(self.objective, d))
+
+    @property
+    def solver_nlp(self) -> dict:
+        """``nlp`` with the objective the solver evaluates (:attr:`solver_f`, the same
+        function); ``nlp["f"]`` stays differentiable for checks and derived problems."""
+        return self.nlp if self.solver_f is None else dict(self.nlp, f=self.solver_f)
 
     @property
     def n_variables(self) -> int:
@@ -144,8 +156,9 @@ class SEDSProblem:
                 f"and {Xd.shape}"
             )
         Xs, Xds = scaling.data(X, Xd)
-        return self.parameter_vector.assemble(Xs, Xds, np.zeros(d), P,
-                                              self.margin * scaling.rate)
+        xs = np.zeros(d)
+        return self.parameter_vector.assemble(Xs, Xds, xs, P, self.margin * scaling.rate,
+                                              data_features(self.objective, Xs, Xds, xs))
 
     def bounds(self, theta0: np.ndarray, rate_bound: float = RATE_BOUND) -> tuple[np.ndarray, np.ndarray]:
         """Box bounds on ``theta``: prior logits within LOGIT_BOUND, the rates of ``A_k``
@@ -269,16 +282,18 @@ def build_problem(n_components: int, n_dims: int, n_samples: int, objective: str
     density_weight = resolve_density_weight(objective, density_weight)
     layout = Layout(K, d, objective, encoding, p_role)
 
-    pv = ParameterVector(d, T)
+    pv = ParameterVector(d, T, data_feature_rows(objective, d))
     theta = ca.MX.sym("theta", layout.size)
     p = ca.MX.sym("p", pv.size)
     X, Xd, xs, _, margin_mx = pv.split(p)
     vec_metric = pv.metric_part(p)[0]
     stab_mx = (margin_mx, vec_metric)
-    if objective in ("likelihood", "mse"):
-        args = (layout, T, theta, p, X, Xd, xs, cov_floor, delta, stab_mx)
-        graph = (likelihood_graph(*args) if objective == "likelihood"
-                 else mse_graph(*args, density_weight))
+    if objective == "likelihood":
+        graph = likelihood_graph(layout, T, theta, p, xs, *pv.features(p), cov_floor, delta,
+                                 stab_mx)
+    elif objective == "mse":
+        graph = mse_graph(layout, T, theta, p, X, Xd, xs, *pv.features(p), cov_floor, delta,
+                          stab_mx, density_weight)
     else:
         theta_sx, stab_sx = ca.SX.sym("theta", layout.size), stability_symbols(layout)
         terms, g = component_terms(theta_sx, layout, cov_floor, stab_sx[0], delta, stab_sx[1])
@@ -294,4 +309,4 @@ def build_problem(n_components: int, n_dims: int, n_samples: int, objective: str
     eval_fg = ca.Function("eval_fg", [theta, p], [f, g_mx], ["theta", "p"], ["f", "g"])
     return SEDSProblem(layout, T, float(margin), float(delta), float(cov_floor), density_weight,
                        {"x": theta, "p": p, "f": f, "g": g_mx}, lbg, ubg, eval_fg, minor_rows,
-                       *graph.hessians, graph.gauss_newton, graph.grad_f)
+                       *graph.hessians, graph.gauss_newton, graph.grad_f, graph.f_solver)

@@ -146,16 +146,31 @@ class IterationRecorder(ca.Callback):
 
     def get_sparsity_in(self, i):
         name = ca.nlpsol_out(i)
-        sizes = {"x": self.nx, "lam_x": self.nx, "g": self.ng, "lam_g": self.ng,
-                 "f": 1, "lam_p": self.np_}
-        return ca.Sparsity.dense(sizes[name], 1)
+        if name.startswith("lam_"):  # unused: empty, so that no multipliers reach Python
+            return ca.Sparsity(0, 0)
+        return ca.Sparsity.dense({"x": self.nx, "g": self.ng, "f": 1}[name], 1)
+
+    def has_eval_buffer(self):
+        return True
+
+    def eval_buffer(self, arg, res):
+        """The iterate as buffers (no conversion to DM): ``x``, ``f``, ``g``; the output 0."""
+        def view(i):
+            return np.zeros(0) if arg[i] is None else np.frombuffer(arg[i], dtype=float)
+
+        self.record(view(0), float(view(1)[0]), view(2))
+        np.frombuffer(res[0], dtype=float)[:] = 0.0
+        return 0
 
     def eval(self, arg):
-        f = float(arg[1])
-        g = np.asarray(arg[2]).ravel()
+        self.record(np.asarray(arg[0]).ravel(), float(arg[1]), np.asarray(arg[2]).ravel())
+        return [0]
+
+    def record(self, x: np.ndarray, f: float, g: np.ndarray) -> None:
+        """Keep ``x`` if it is the lowest feasible iterate so far; log progress."""
         if np.isfinite(f) and f < self.best_f and (g.size == 0 or np.all(g >= self.threshold)):
             self.best_f = f
-            self.best_x = np.asarray(arg[0]).ravel().copy()
+            self.best_x = np.array(x, dtype=float)
             self.best_iter = self.count
         self.count += 1
         if self.log is not None and time.perf_counter() - self._last_line >= PROGRESS_INTERVAL_S:
@@ -163,7 +178,6 @@ class IterationRecorder(ca.Callback):
             viol = float(np.max(np.maximum(self.lbg - g, g - self.ubg), initial=0.0)) if g.size else 0.0
             self.log(f"  iteration {self.count}: objective {f:.6g} (scaled units), "
                      f"constraint violation {max(viol, 0.0):.2e}")
-        return [0]
 
 
 @dataclass
@@ -213,7 +227,13 @@ def build_solver(problem, kind: str, options: dict) -> BuiltSolver:
     options = dict(options)
     recorder = IterationRecorder(problem.layout.size, problem.lbg.shape[0], problem.nlp["p"].shape[0],
                                  problem.lbg, problem.ubg, problem.minor_rows)
-    common = dict(_derivative_options(problem, kind, options), iteration_callback=recorder,
+    derivatives = _derivative_options(problem, kind, options)
+    # the solver's own objective has no derivatives: only with the structured ones handed over
+    own = "grad_f" in derivatives and ("hess_lag" in derivatives or kind == "ipopt-lbfgs")
+    nlp = problem.solver_nlp if own else problem.nlp
+    if own:  # lam_p (unused) would differentiate the objective in p
+        derivatives.update(calc_lam_p=False, no_nlp_grad=True)
+    common = dict(derivatives, iteration_callback=recorder,
                   expand=bool(options.pop("expand", False)),  # SX expansion costs ~1 s of build
                   print_time=False)
     log_file = None
@@ -230,7 +250,7 @@ def build_solver(problem, kind: str, options: dict) -> BuiltSolver:
     banner = io.StringIO()  # sqpmethod / qpOASES print their headers at build time
     try:
         with contextlib.redirect_stdout(banner):
-            function = ca.nlpsol("seds_" + kind.replace("-", "_"), plugin, problem.nlp, opts)
+            function = ca.nlpsol("seds_" + kind.replace("-", "_"), plugin, nlp, opts)
     except RuntimeError as exc:  # what the one-option checks cannot see, e.g. a combination
         reason = " ".join(str(exc).split("\n")[-1:]).strip()
         raise InputError(f"solver options {options}: expected options {kind} accepts together, "

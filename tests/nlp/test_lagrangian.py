@@ -113,12 +113,13 @@ def test_likelihood_summed_in_sample_blocks_equals_casadi_ad(block, monkeypatch)
 @pytest.mark.parametrize("T,block", [(30, 7), (30, 10), (30, 30)])
 def test_sample_block_sums_equal_the_sums_over_all_samples(T, block):
     from seds_casadi.nlp.lagrangian import _sample_sums, blocked_sample_sums
-    from seds_casadi.nlp.natural import n_features
+    from seds_casadi.nlp.natural import data_feature_rows, n_features
 
     K, d = 3, 2
+    rows = data_feature_rows("likelihood", d)
     rng = np.random.default_rng(T + block)
-    ins = [ca.MX.sym("vr", n_features(d) * K), ca.MX.sym("X", d, T), ca.MX.sym("Xd", d, T),
-           ca.MX.sym("xs", d)]
+    ins = [ca.MX.sym("vr", n_features(d) * K), ca.MX.sym("psi", rows[0], T),
+           ca.MX.sym("psi4", rows[1], T)]
     vals = [0.1 * rng.standard_normal(v.shape) for v in ins]
     whole = ca.Function("whole", ins, list(_sample_sums(*ins, d, K, T)))(*vals)
     blocked = ca.Function("blocked", ins, list(blocked_sample_sums(*ins, d, K, T, block)))(*vals)

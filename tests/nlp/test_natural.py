@@ -21,3 +21,33 @@ def test_distinct_quartic_monomials_are_counted_and_indexed_consistently():
             ra, rb = reps[q]
             assert abs(psi[a] * psi[b] - psi[ra] * psi[rb]) <= 1e-12
     assert len(_quartic_index(5)[0]) == 70 and len(_quartic_index(7)[0]) == 210
+
+
+def test_data_features_are_the_symbolic_features_to_the_last_bit():
+    """The features the NLP takes as parameters are the products its SX features form."""
+    import casadi as ca
+    import pytest
+
+    from seds_casadi.nlp.natural import (
+        data_feature_rows,
+        data_features,
+        feature_functions,
+        gating_feature_functions,
+    )
+
+    rng = np.random.default_rng(3)
+    for d in (1, 2, 3):
+        X, Xd, xs = rng.standard_normal((40, d)), rng.standard_normal((40, d)), rng.standard_normal(d)
+        for objective, fns, args in (("likelihood", feature_functions(d), (X.T, Xd.T, xs)),
+                                     ("mse", gating_feature_functions(d), (X.T, xs))):
+            got = data_features(objective, X, Xd, xs)
+            assert tuple(F.shape[0] for F in got) == data_feature_rows(objective, d)
+            for F, fn in zip(got, fns, strict=True):
+                want = np.asarray(fn.map(40)(*[ca.repmat(a, 1, 40) if a.ndim == 1 else a
+                                                for a in args]))
+                assert np.array_equal(F, want)
+    assert data_features("direction", X, Xd, xs) == () and data_feature_rows("direction", 2) == ()
+    with pytest.raises(Exception, match="feature blocks"):
+        from seds_casadi.nlp.layout import ParameterVector
+
+        ParameterVector(2, 40, (6, 15)).assemble(X[:, :2], Xd[:, :2], xs[:2], np.eye(2), 1.0, ())
