@@ -212,7 +212,8 @@ def mse_graph(layout: Layout, T: int, theta, p, X, Xd, xs, phi, phi4, floor: flo
     parameters ``N = [vec S; vec A]`` (:func:`seds_casadi.nlp.natural.mse_natural_parameters`).
 
     The objective is the mapped :func:`~seds_casadi.nlp.natural.mse_sample_loss` of the logits
-    ``S^T phi``; its gradient ``J_N^T dJ/dN`` comes from
+    ``S^T phi`` (``phi``, ``phi4``: the data features, from ``p``), the solver's the same
+    kernel compiled (:mod:`seds_casadi.nlp.jit`); its gradient ``J_N^T dJ/dN`` comes from
     :func:`~seds_casadi.nlp.natural.mse_sample_gradient`.  The Hessian is
     ``H = J_N^T H_NN J_N + d2/dtheta2 [a . N(theta) + lam_g . g(theta)]`` with ``H_NN`` the
     objective's Hessian in ``N`` from three matrix products over the samples
@@ -233,8 +234,10 @@ def mse_graph(layout: Layout, T: int, theta, p, X, Xd, xs, phi, phi4, floor: flo
     inputs = [th, xs_sx, mg, pm]
     N, g_mx = ca.Function("mse_natural", inputs, [N_sx, g_sx])(theta, xs, *stab_mx)
     logits = data_product(ca.reshape(N[:n_s], n_g, K).T, phi, d)  # (K, T)
-    loss = mse_sample_loss(layout, density_weight).map("mse_samples", "serial", T, [2, 4], [0])
-    f = loss(X, Xd, xs, logits, N[n_s:]) / T
+    loss = mse_sample_loss(layout, density_weight)
+    f = loss.map("mse_samples", "serial", T, [2, 4], [0])(X, Xd, xs, logits, N[n_s:]) / T
+    f_solver = compiled(loss).map("mse_samples", "serial", T, [2, 4], [0])(
+        X, Xd, xs, logits, N[n_s:]) / T
     jac = ca.Function("mse_natural_jac", inputs, [ca.jacobian(N_sx, th)])(theta, xs, *stab_mx)
     a_sx, lam_sx = ca.SX.sym("a", n), ca.SX.sym("lam_g", g_sx.shape[0])
     curvature = ca.Function("mse_natural_hess", [*inputs, a_sx, lam_sx],
@@ -263,7 +266,7 @@ def mse_graph(layout: Layout, T: int, theta, p, X, Xd, xs, phi, phi4, floor: flo
         return _lagrangian_functions(theta, p, lam_f, lam_g, hess)
 
     return ObjectiveGraph(f, g_mx, _grad_f_function(theta, p, loss_sum / T, grad), hessians(False),
-                          lambda: hessians(True), f_solver=loss_sum / T)
+                          lambda: hessians(True), f_solver=f_solver)
 
 
 def structured_hessian(layout: Layout, T: int, theta, p, X, Xd, xs, theta_sx, stab_sx, stab_mx,
