@@ -188,7 +188,10 @@ def render(results: Results, before: str) -> str:
     out = ["## Where a solve goes, and solver levers (bench_iteration.py)", header(results.runs_of()),
            f"LASA, protocol P1, K = 6, EM seed 0, P = I, one solve per shape and lever from the "
            f"same start, one BLAS thread; medians over {len(shapes)} shapes. `before`: the "
-           f"package at {before} (before the solve-speed work) in the same run. Against "
+           f"package at {before} (before the solve-speed work) in the same run; `default` today's, "
+           "which takes the data's features as NLP parameters, evaluates the likelihood's "
+           "weights and the MSE's loss with compiled kernels and reads the iterate in the "
+           "callback from CasADi's buffers, all with the same numbers. Against "
            "today's default per shape: `vs default` the median time ratio, `same status` the "
            "shapes with the same status, `objective change` the largest relative change of "
            "the final objective, `iterations change` the largest change of the iteration "

@@ -10,12 +10,18 @@ Each case is one SEDS-Likelihood and one SEDS-MSE solve of at most :data:`ITERAT
 iterations from the default start (EM seed 0, constrained regression): the build time, the
 solver's time per iteration and, for T, the time per iteration and 1000 samples (flat if the
 cost is linear in T).
-- **order 2** (``--order2``, minutes; without it the stored row is kept): the synthetic loop
-  of bench_second_order.py at full rate (5 demos, 4-D state), K = 7, SEDS-Likelihood, the
-  default settings (``fit.second_order.fit_states``), one full fit: iterations, time per
-  iteration, solve and wall time.
+- **order 2** (part ``order2``, minutes): the synthetic loop of bench_second_order.py at full
+  rate (5 demos, 4-D state), K = 7, SEDS-Likelihood, the default settings
+  (``fit.second_order.fit_states``), one full fit: iterations, time per iteration, solve and
+  wall time.
+- **order 2 in 3-D** (part ``order2-6d``, minutes): the same loop lifted out of its plane
+  (:func:`loop_3d`, 5 demos of 201 samples, 6-D state), K = 7, one fit with SEDS-MSE (the
+  order-2 default objective) and one with SEDS-Likelihood, today's graph.
 
-Usage: python benchmarks/bench_scaling.py [--order2] [--render-only] [--no-write]
+The parts not run keep their stored rows (with their runs).
+
+Usage: python benchmarks/bench_scaling.py [--parts T d order2 order2-6d] [--render-only]
+       [--no-write]
 """
 
 from __future__ import annotations
@@ -63,6 +69,21 @@ def linear_demos(d: int, seed: int = 0):
     starts = rng.uniform(-1.0, 1.0, (5, d)) + 2.0
     demos = synthetic_linear(A, np.zeros(d), starts, n_steps=200, noise=0.05)
     return demos.X, demos.Xd, demos.target
+
+
+def loop_3d(n_steps: int = 201, height: float = 0.05):
+    """The synthetic loop with a third coordinate ``height sin^2(pi t / duration)``: a 3-D motion
+    from rest to rest at the origin whose path leaves the loop's plane and comes back."""
+    from seds_casadi.data.demos import Demo, Demos
+    from seds_casadi.data.synthetic import synthetic_loop
+
+    planar = synthetic_loop(n_steps=n_steps)
+    demos = []
+    for demo in planar.demos:
+        t = demo.times
+        z = height * np.sin(np.pi * (t - t[0]) / (t[-1] - t[0])) ** 2
+        demos.append(Demo.from_positions(np.column_stack([demo.positions, z]), t))
+    return Demos(tuple(demos), np.zeros(3), "synthetic_loop_3d")
 
 
 TODAY = {}
@@ -114,25 +135,49 @@ def capped_solves(X, Xd, target, case: dict, variants=VARIANTS) -> list[dict]:
     return rows
 
 
-def order2_row(label: str, settings: dict) -> dict:
+def order2_row(label: str, settings: dict, demos=None, objective: str = "likelihood") -> dict:
+    """One default second-order fit (K = 7): the 4-D synthetic loop, or ``demos``."""
     from seds_casadi.data.preprocess import preprocess
     from seds_casadi.data.synthetic import synthetic_loop
     from seds_casadi.fit.config import FitConfig
     from seds_casadi.fit.multistart import problem_for
     from seds_casadi.fit.second_order import fit_states
 
-    states = preprocess(synthetic_loop(), motion_order=2)
+    states = preprocess(synthetic_loop() if demos is None else demos, motion_order=2)
     problem_for.cache_clear()  # the variants build their own problems
     t0 = time.perf_counter()
     with warnings.catch_warnings(), lagrangian_settings(settings):
         warnings.simplefilter("ignore")
-        outcome = fit_states(states.X, states.Xd, states.target, FitConfig(n_components=7))
+        outcome = fit_states(states.X, states.Xd, states.target,
+                             FitConfig(n_components=7, objective=objective))
     wall = time.perf_counter() - t0
     r = outcome.result
     iters = max(int(r.iterations), 1)
-    return {"kind": "order2", "variant": label, "T": int(states.X.shape[0]), "d": int(states.X.shape[1]),
+    return {"kind": "order2" if demos is None else "order2-6d", "variant": label,
+            "objective": objective, "T": int(states.X.shape[0]), "d": int(states.X.shape[1]),
             "status": r.status, "iters": iters, "solve_s": float(r.timings["solve_s"]),
             "ms_per_iter": 1e3 * float(r.timings["solve_s"]) / iters, "wall_s": wall}
+
+
+def measure(parts: list[str]) -> list[dict]:
+    """The rows of the parts asked for."""
+    rows = []
+    with run_threads():
+        if "T" in parts:
+            for T in SAMPLES:
+                rows += capped_solves(*resampled_angle(T), {"kind": "T", "T": T, "d": 2})
+        if "d" in parts:
+            for d in DIMS:
+                rows += capped_solves(*linear_demos(d), {"kind": "d", "T": 1000, "d": d})
+        if "order2" in parts:
+            for _, label, settings in VARIANTS[:2]:
+                rows.append(order2_row(label, settings))
+                print(rows[-1], flush=True)
+        if "order2-6d" in parts:
+            for objective in ("mse", "likelihood"):
+                rows.append(order2_row("today", TODAY, loop_3d(), objective))
+                print(rows[-1], flush=True)
+    return rows
 
 
 def render(stored) -> str:
@@ -167,30 +212,32 @@ def render(stored) -> str:
                           "solve s", "fit wall s"],
                          [[r.get("variant", "-"), r["T"], r["d"], r["status"], r["iters"],
                            r["ms_per_iter"], r["solve_s"], r["wall_s"]] for r in o2]))
+    o6 = [r for r in rows if r["kind"] == "order2-6d"]
+    if o6:
+        out.append("A 3-D motion at order 2 (the synthetic loop lifted out of its plane, "
+                   "`loop_3d`: 5 demos of 201 samples, 6-D state, K = 7, default settings, one "
+                   "fit per objective):")
+        out.append(table(["objective", "T", "state d", "status", "iterations", "ms / iteration",
+                          "solve s", "fit wall s"],
+                         [[r["objective"], r["T"], r["d"], r["status"], r["iters"],
+                           r["ms_per_iter"], r["solve_s"], r["wall_s"]] for r in o6]))
     return "\n\n".join(out)
+
+
+PARTS = ("T", "d", "order2", "order2-6d")
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--order2", action="store_true")
+    ap.add_argument("--parts", nargs="+", choices=PARTS, default=["T", "d"])
     ap.add_argument("--render-only", action="store_true")
     ap.add_argument("--no-write", action="store_true")
     ap.add_argument("--note", default="")
     args = ap.parse_args()
     if not args.render_only:
-        rows = []
-        with run_threads():
-            for T in SAMPLES:
-                rows += capped_solves(*resampled_angle(T), {"kind": "T", "T": T, "d": 2})
-            for d in DIMS:
-                rows += capped_solves(*linear_demos(d), {"kind": "d", "T": 1000, "d": d})
-            if args.order2:
-                for _, label, settings in VARIANTS[:2]:
-                    rows.append(order2_row(label, settings))
-                    print(rows[-1], flush=True)
-        kept = load(PATH)  # without --order2, the stored order-2 row stays, with its run
-        if not args.order2:
-            rows += [r for r in kept.rows if r["kind"] == "order2"]
+        rows = measure(args.parts)
+        kept = load(PATH)  # the parts not run keep their stored rows, with their runs
+        rows += [r for r in kept.rows if r["kind"] not in args.parts]
         save(PATH, rows, runs=kept.runs, note=args.note)
     text = render(load(PATH))
     print(text)
