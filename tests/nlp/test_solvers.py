@@ -93,3 +93,19 @@ def test_every_solver_status_maps_to_one_of_the_project_statuses():
     assert map_status("Infeasible_Problem_Detected") == "infeasible"
     assert map_status("Something_New") == "solver_error"
     assert map_status("Something_New", "SOLVER_RET_LIMITED") == "user_limit"  # CasADi's unified status
+
+
+def test_recorder_keeps_the_lowest_iterate_with_every_minor_above_half_its_floor():
+    """The callback's record: an iterate with a lower objective but a minor below delta / 2 is
+    not kept; buffers (as CasADi hands them) and arrays give the same record."""
+    from seds_casadi.nlp.solvers import IterationRecorder
+
+    rec = IterationRecorder(2, 1, 0, np.array([1.0]), np.array([np.inf]), np.array([True]))
+    x = np.array([1.0, 2.0])
+    rec.record(x, 3.0, np.array([0.6]))
+    rec.record(x + 1, 1.0, np.array([0.4]))  # lower, but the minor is below 0.5
+    out = np.ones(1)
+    assert rec.eval_buffer([memoryview(x + 2), memoryview(np.array([2.0])),
+                            memoryview(np.array([0.9])), None, None, None], [memoryview(out)]) == 0
+    assert out[0] == 0.0 and rec.count == 3
+    assert rec.best_f == 2.0 and rec.best_iter == 2 and np.array_equal(rec.best_x, x + 2)
