@@ -79,20 +79,14 @@ Gram product at d = 4 (495 moments, K = 7) took 3.5 ms against CasADi's referenc
 numbers the LASA tables hold (docs/benchmarks.md, scaling)."""
 
 
-def data_product(A, B, n_dims: int):
-    """``A B`` of matrices as long as the data (``T`` columns): BLAS from :data:`BLAS_MIN_DIMS`
-    on."""
+def sample_product(A, B, n_dims: int):
+    """``A B^T`` over the samples (the columns of both): BLAS from :data:`BLAS_MIN_DIMS` on."""
     if n_dims >= BLAS_MIN_DIMS:
         try:
-            return ca.mtimes(A, B, "classic")
+            return ca.mtimes(A, B.T, "classic")
         except (TypeError, NotImplementedError):  # a CasADi before BLAS plugins (3.8)
             pass
-    return A @ B
-
-
-def sample_product(A, B, n_dims: int):
-    """``A B^T`` over the samples (the columns of both), as :func:`data_product`."""
-    return data_product(A, B.T, n_dims)
+    return A @ B.T
 
 
 def _sample_sums(vr, psi, psi4, n_dims: int, K: int, T: int,
@@ -106,9 +100,9 @@ def _sample_sums(vr, psi, psi4, n_dims: int, K: int, T: int,
     kernel = likelihood_sample_weights(K) if kernel is None else kernel
     eta = ca.SX.sym("eta", K)
     lse = ca.Function("lse", [eta], [ca.logsumexp(eta)]).map("lse", "serial", T, [], [0])
-    eta_t = data_product(ca.reshape(vr, n_features(n_dims), K).T, psi, n_dims)  # (K, T)
+    eta_t = ca.reshape(vr, n_features(n_dims), K).T @ psi  # (K, T)
     h_t, w_t = kernel.map("likelihood_samples", "serial", T, [], [])(eta_t)
-    return lse(eta_t), sample_product(psi, h_t, n_dims), sample_product(psi4, w_t, n_dims)
+    return lse(eta_t), psi @ h_t.T, sample_product(psi4, w_t, n_dims)
 
 
 def blocked_sample_sums(vr, psi, psi4, n_dims: int, K: int, T: int, block: int | None = None,
@@ -233,7 +227,7 @@ def mse_graph(layout: Layout, T: int, theta, p, X, Xd, xs, phi, phi4, floor: flo
     N_sx, g_sx = mse_natural_parameters(th, xs_sx, layout, floor, mg, delta, pm)
     inputs = [th, xs_sx, mg, pm]
     N, g_mx = ca.Function("mse_natural", inputs, [N_sx, g_sx])(theta, xs, *stab_mx)
-    logits = data_product(ca.reshape(N[:n_s], n_g, K).T, phi, d)  # (K, T)
+    logits = ca.reshape(N[:n_s], n_g, K).T @ phi  # (K, T)
     loss = mse_sample_loss(layout, density_weight)
     f = loss.map("mse_samples", "serial", T, [2, 4], [0])(X, Xd, xs, logits, N[n_s:]) / T
     f_solver = compiled(loss).map("mse_samples", "serial", T, [2, 4], [0])(
@@ -248,7 +242,7 @@ def mse_graph(layout: Layout, T: int, theta, p, X, Xd, xs, phi, phi4, floor: flo
         "mse_gradient", "serial", T, [2, 4], [0, 2])
 
     def in_n(g_s, g_a):  # a gradient in N from the per-sample weights of phi and vec A
-        return ca.vertcat(ca.vec(sample_product(phi, g_s, d)), g_a) / T
+        return ca.vertcat(ca.vec(phi @ g_s.T), g_a) / T
 
     loss_sum, g_s, g_a = gradient(X, Xd, xs, logits, N[n_s:])
     grad = vjp(theta, xs, *stab_mx, in_n(g_s, g_a))
