@@ -18,7 +18,8 @@ cost is linear in T).
   (:func:`loop_3d`, 5 demos of 201 samples, 6-D state), K = 7, one fit with SEDS-MSE (the
   order-2 default objective) and one with SEDS-Likelihood, today's graph.
 
-The parts not run keep their stored rows (with their runs).
+The parts not run keep their stored rows (with their runs).  One discarded round of the first
+case runs first: a process's first solves were up to 3x slower (loading, first allocations).
 
 Usage: python benchmarks/bench_scaling.py [--parts T d order2 order2-6d] [--render-only]
        [--no-write]
@@ -163,6 +164,7 @@ def measure(parts: list[str]) -> list[dict]:
     """The rows of the parts asked for."""
     rows = []
     with run_threads():
+        capped_solves(*resampled_angle(SAMPLES[0]), {"kind": "warm-up"})  # first solves run slower
         if "T" in parts:
             for T in SAMPLES:
                 rows += capped_solves(*resampled_angle(T), {"kind": "T", "T": T, "d": 2})

@@ -136,9 +136,10 @@ def blocked_sample_sums(vr, psi, psi4, n_dims: int, K: int, T: int, block: int |
            ca.MX.sym("psi4", psi4.shape[0], block)]
     parts = _sample_sums(*ins, n_dims, K, block, kernel)
     full = n_blocks * block
+    heads = (psi, psi4) if not rest else (psi[:, :full], psi4[:, :full])  # sliced once: large
     # one map per sum, so that the objective's and the gradient's graphs skip the Gram matrix
     sums = [ca.Function(f"likelihood_block_{i}", ins, [part]).map(
-        f"likelihood_blocks_{i}", "serial", n_blocks, [0], [0])(vr, psi[:, :full], psi4[:, :full])
+        f"likelihood_blocks_{i}", "serial", n_blocks, [0], [0])(vr, *heads)
         for i, part in enumerate(parts)]
     if rest:
         tail = _sample_sums(vr, psi[:, full:], psi4[:, full:], n_dims, K, rest, kernel)
