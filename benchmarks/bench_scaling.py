@@ -194,7 +194,8 @@ def render(stored) -> str:
            "d: a linear field in d dimensions, T = 1000. Graph `today`: the likelihood's sums "
            "over the samples in blocks of 1000, the Hessians' products over the samples on BLAS "
            "from d = 3 on; `before`: one block of all T samples and CasADi's reference "
-           "products. Both in the same run."]
+           "products. Both in the same run, with today's package otherwise (the data's "
+           "features as NLP parameters, compiled weight kernels)."]
     out.append(table(["objective", "graph", "T", "build s", "ms / iteration",
                       "ms / iteration / 1000 samples", "Hessian ms", "objective after the cap"],
                      [[r["objective"], r.get("variant", "-"), r["T"], r["build_s"], r["ms_per_iter"],
