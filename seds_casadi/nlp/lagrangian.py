@@ -137,9 +137,10 @@ def blocked_sample_sums(vr, psi, psi4, n_dims: int, K: int, T: int, block: int |
     parts = _sample_sums(*ins, n_dims, K, block, kernel)
     full = n_blocks * block
     heads = (psi, psi4) if not rest else (psi[:, :full], psi4[:, :full])  # sliced once: large
-    # one map per sum, so that the objective's and the gradient's graphs skip the Gram matrix
-    sums = [ca.Function(f"likelihood_block_{i}", ins, [part]).map(
-        f"likelihood_blocks_{i}", "serial", n_blocks, [0], [0])(vr, *heads)
+    # one map per sum, each taking only the features it uses: the objective's and the
+    # gradient's graphs neither form the Gram matrix nor copy psi4
+    sums = [ca.Function(f"likelihood_block_{i}", ins[:2 + (i == 2)], [part]).map(
+        f"likelihood_blocks_{i}", "serial", n_blocks, [0], [0])(vr, *heads[:1 + (i == 2)])
         for i, part in enumerate(parts)]
     if rest:
         tail = _sample_sums(vr, psi[:, full:], psi4[:, full:], n_dims, K, rest, kernel)
