@@ -95,6 +95,12 @@ class ParameterVector:
     The blocks ``F_i`` hold the objective's per-sample features of the data
     (:func:`seds_casadi.nlp.natural.data_features`; ``feature_rows`` their rows), formed once
     per data set rather than at every evaluation of the objective and its derivatives.
+
+    Parameters
+    ----------
+    n_dims, n_samples : int
+    feature_rows : tuple of int
+        Rows of each feature block (:func:`seds_casadi.nlp.natural.data_feature_rows`).
     """
 
     n_dims: int
@@ -137,8 +143,21 @@ class ParameterVector:
 
     def assemble(self, Xs: np.ndarray, Xds: np.ndarray, xs: np.ndarray, P: np.ndarray,
                  margin_s: float, features: tuple = ()) -> np.ndarray:
-        """Numeric ``p`` from scaled data ``(T, d)``, attractor, ``P``, scaled margin and the
-        feature blocks ``(feature_rows[i], T)``."""
+        """Numeric ``p`` from scaled data, attractor, ``P``, scaled margin and features.
+
+        Parameters
+        ----------
+        Xs, Xds : ndarray, shape (T, d)
+            Scaled positions and velocities.
+        xs : ndarray, shape (d,)
+            Scaled attractor.
+        P : ndarray, shape (d, d)
+        margin_s : float
+            Scaled margin.
+        features : tuple of ndarray
+            The feature blocks, shapes ``(feature_rows[i], T)``
+            (:func:`seds_casadi.nlp.natural.data_features`).
+        """
         P = np.asarray(P, float)
         shapes = tuple(np.shape(F) for F in features)
         if shapes != tuple((rows, self.n_samples) for rows in self.feature_rows):
