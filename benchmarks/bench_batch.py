@@ -71,10 +71,12 @@ def render(stored) -> str:
             for r in stored.rows]
     return "\n\n".join([
         "## The 30 LASA shapes in `seds-casadi batch` (bench_batch.py)", header(stored.runs_of()),
-        "The recommended configuration of the tree that ran (problem files that name only their "
-        "data; `fit.config.RECOMMENDED`: today the first rows', SEDS-Likelihood, K = 6, P by "
-        "validation, refined by rollouts), `seds-casadi batch --jobs 2`, one process timed "
-        "from outside; `task s` is a worker's time per problem file (`batch.json`).",
+        "The recommended configuration of the tree that ran, in the first column (problem files "
+        "that name only their data; `fit.config.RECOMMENDED`, today "
+        f"`{recommended_label()}`), `seds-casadi batch --jobs 2`, one process timed "
+        "from outside; `task s` is a worker's time per problem file (`batch.json`). The earlier "
+        "recommendation fits once; today's fits 4 validation folds, the chosen one and its "
+        "rollout refinement, and its rows ran beside other benchmarks (load 4 on 2 cores).",
         table(["recommended configuration", "report", "jobs", "problems", "wall s",
                "median task s", "sum of tasks s", "certified", "batch exit code"], body)])
 
