@@ -43,6 +43,9 @@ ROLLOUT = "rollout"
 """The objective that refines a fit by its rollouts (:mod:`seds_casadi.fit.rollout_fit`),
 from the optimum of :data:`ROLLOUT_START` with the same ``K`` and metric."""
 ROLLOUT_START = "likelihood"
+ROLLOUT_START_ORDER_2 = "mse"
+"""At order 2 the refinement starts from the SEDS-MSE candidates' best
+(:func:`~seds_casadi.fit.state_candidates.fit_state_demos`): the likelihood's fits crawl there."""
 FIT_OBJECTIVES = (*OBJECTIVES, ROLLOUT)
 """What ``objective`` accepts: the NLP objectives and the rollout refinement."""
 SELECTIONS = ("bic", "validation")
@@ -69,6 +72,11 @@ the ratio sets the stiffness condition (b) leaves, :class:`~seds_casadi.fit.seco
 The first is the one used where a single fit is made (a warm start, the validation folds).
 Loops need a stiff scaling (4-16); a plain spring-like approach needs about 1 (a damped
 oscillator: DTW per point 0.075 with 4-16 against 0.012 with 1), hence both."""
+
+
+def rollout_start(order: int) -> str:
+    """The objective whose optimum the rollout refinement starts from at motion ``order``."""
+    return ROLLOUT_START_ORDER_2 if order == 2 else ROLLOUT_START
 
 
 def recommended(order: int) -> dict:

@@ -10,12 +10,13 @@ from ..core.log import quiet
 from ..data.demos import Demos, check_samples, degenerate_problem
 from ..model.gmm import GMM
 from ..verification.certificate import is_certified
-from .config import ROLLOUT, ROLLOUT_START, FitConfig
+from .config import ROLLOUT, FitConfig, rollout_start
 from .multistart import FitOutcome
 from .rollout_fit import fit_rollout
 from .second_order import fit_states
 from .selection import fit_seds
 from .state_candidates import fit_state_demos
+from .state_rollout import refine_states
 from .validation import select_by_validation
 
 
@@ -70,25 +71,36 @@ def learn(X, Xd, attractor, config: FitConfig, *, log=quiet, log_dir: Path | Non
 
 
 def _fit_rollout(X, Xd, attractor, config, log, log_dir, init_model, demos) -> FitOutcome:
-    """The start's fit (:data:`~seds_casadi.fit.config.ROLLOUT_START`), then its refinement by
-    rollouts (:func:`~seds_casadi.fit.rollout_fit.fit_rollout`); the outcome keeps the start's
+    """The start's fit (:func:`~seds_casadi.fit.config.rollout_start`), then its refinement by
+    rollouts (:func:`~seds_casadi.fit.rollout_fit.fit_rollout`; at order 2 of the state,
+    :func:`~seds_casadi.fit.state_rollout.refine_states`); the outcome keeps the start's
     selection record and the start's result in ``info["rollout_start"]``."""
-    if demos is None or config.order == 2:
-        raise InputError("Expected first-order demos (not pooled arrays) for objective "
-                         "'rollout': it rolls the model out from each demo's start, at its times")
-    start_config = config.replace(objective=ROLLOUT_START)
+    if demos is None:
+        raise InputError("Expected demos (not pooled arrays) for objective 'rollout': it rolls "
+                         "the model out from each demo's start, at its times")
+    start_config = config.replace(objective=rollout_start(config.order))
     outcome = learn(X, Xd, attractor, start_config, log=log, log_dir=log_dir,
                     init_model=init_model, demos=demos)
     start = outcome.result
-    log(f"rollout refinement from the {ROLLOUT_START} optimum (K={start.model.n_components})")
-    refined = fit_rollout(demos, start.model, margin=start.margin,
-                          log=None if log is quiet else log)
-    refined.info["rollout_start"] = {"objective": ROLLOUT_START, "status": start.status,
+    log(f"rollout refinement from the {start_config.objective} optimum "
+        f"(K={start.model.n_components})")
+    progress = None if log is quiet else log
+    refined = (refine_states(demos, start.model, margin=start.margin, log=progress)
+               if config.order == 2 else
+               fit_rollout(demos, start.model, margin=start.margin, log=progress))
+    refined.info["rollout_start"] = {"objective": start_config.objective, "status": start.status,
                                      "objective_value": start.objective_value,
-                                     "iterations": start.iterations}
+                                     "iterations": start.iterations,
+                                     **_selection(start)}
     outcome.result = refined
     outcome.certified = is_certified(refined.model, refined.margin)
     return outcome
+
+
+def _selection(start) -> dict:
+    """The start's candidate record at order 2 (:func:`fit_state_demos`), if it has one."""
+    chosen = (start.info or {}).get("start_selection")
+    return {} if chosen is None else {"start_selection": chosen}
 
 
 def _fit_one(X, Xd, attractor, config: FitConfig, *, log=quiet, log_dir=None,
