@@ -17,7 +17,7 @@ The seeds are ``FIRST_SEED, FIRST_SEED + 1, ...`` (:data:`FIRST_SEED` = 1000): t
 were studied on seeds below 100, so these tasks are held out.
 
 Usage: python benchmarks/bench_loops.py [--tasks 40] [--first-seed 1000]
-       [--configs default likelihood mse_one mse_unit_scale] [--render-only]
+       [--configs default rollout likelihood mse_one mse_unit_scale] [--render-only]
        [--no-write] [--note TEXT]
 """
 
@@ -50,7 +50,10 @@ HORIZON = 4.0  # rollouts run this many demo durations at most
 # name: (description, SEDS(order=2, **options))
 CONFIGS = {
     "default": ("`SEDS(order=2)`: the recommended configuration (SEDS-MSE, P = I in the scaled "
-                "state, one fit per velocity scale 8, 4, 16, 2, 1, the best rollouts kept)", {}),
+                "state, one fit per velocity scale 8, 4, 16, 2, 1, the candidate whose rollouts "
+                "reproduce the demos best, timing included, kept)", {}),
+    "rollout": ("`SEDS(order=2, objective=\"rollout\")`: the default's chosen candidate refined "
+                "by its state rollouts (single shooting, the A_k only)", {"objective": "rollout"}),
     "three": ("SEDS-MSE, P = I, one fit per velocity scale 8, 4, 16, the best rollouts kept",
               {"velocity_scales": (8.0, 4.0, 16.0)}),
     "likelihood": ("SEDS-Likelihood, learned P (the order-1 recommendation)",
@@ -59,7 +62,7 @@ CONFIGS = {
     "mse_unit_scale": ("SEDS-MSE, P = I, one fit at velocity scale 1 (the RMS speed, the "
                        "previous scaling)", {"velocity_scales": (1.0,)}),
 }
-DEFAULT_CONFIGS = ["default", "three", "mse_one", "mse_unit_scale", "likelihood"]
+DEFAULT_CONFIGS = ["default", "rollout", "three", "mse_one", "mse_unit_scale", "likelihood"]
 
 
 # ------------------------------------------------------------------------ one task

@@ -43,7 +43,19 @@ def _rollout_row(model: GMM, demo, target: np.ndarray, length: float) -> dict:
     # the demo point farthest from the rollout's path: a skipped loop or branch shows here
     missed = float(np.max(np.min(cdist(demo.positions[:, :d], _dense(path)), axis=1)))
     return {"reached": bool(np.isfinite(reach)), "reach_time": float(reach),
+            "late": lateness(reach, duration),
             "dtw_rel": float(dtw / (len(demo.times) * length)), "missed_rel": missed / length}
+
+
+def lateness(reach_time: float, duration: float) -> float:
+    """How much later than its demo a rollout settles, in demo durations: ``reach / T - 1``,
+    0 when in time, ``REPRO_TIME_FACTOR - 1`` when it does not settle by then.
+
+    >>> lateness(3.0, 2.0), lateness(1.0, 2.0), lateness(float("inf"), 2.0)
+    (0.5, 0.0, 1.0)
+    """
+    ratio = min(reach_time / duration, REPRO_TIME_FACTOR) if duration > 0 else REPRO_TIME_FACTOR
+    return float(max(ratio - 1.0, 0.0))
 
 
 def _dense(path: np.ndarray, per_segment: int = 4) -> np.ndarray:
@@ -62,8 +74,9 @@ def rollout_score(model: GMM, demos: Demos) -> dict:
     the DTW per point between the positions (read at the demo's times) and the demo's, and
     the distance from the demo's point farthest from the rollout's path to that path (a
     skipped loop), both over the position extent ``L`` (distance from the target to the far
-    corner of the positions' box), and whether the positions settle within
-    ``REPRO_REACH_REL * L`` of the target.
+    corner of the positions' box), whether the positions settle within
+    ``REPRO_REACH_REL * L`` of the target, and how late (:func:`lateness`): the demo is
+    there at rest by its end, so a rollout that settles later reproduces its timing worse.
 
     Parameters
     ----------
@@ -76,8 +89,8 @@ def rollout_score(model: GMM, demos: Demos) -> dict:
     -------
     dict
         ``score``: the mean of DTW and farthest miss over ``L``, plus the fraction of rollouts
-        that do not reach; ``demos``: per demo ``reached``, ``reach_time`` (s, inf if not),
-        ``dtw_rel``, ``missed_rel``; ``length``: ``L``.
+        that do not reach, plus the mean lateness; ``demos``: per demo ``reached``,
+        ``reach_time`` (s, inf if not), ``late``, ``dtw_rel``, ``missed_rel``; ``length``: ``L``.
     """
     if not is_state_demos(demos) or demos.n_dims != model.n_dims:
         raise InputError(f"Expected state demos with {model.n_dims} dimensions like the model "
@@ -90,7 +103,7 @@ def rollout_score(model: GMM, demos: Demos) -> dict:
     length = max(float(np.linalg.norm(corner)), np.finfo(float).tiny)
     rows = [_rollout_row(model, demo, demos.target, length) for demo in demos.demos]
     score = (np.mean([r["dtw_rel"] + r["missed_rel"] for r in rows])
-             + np.mean([not r["reached"] for r in rows]))
+             + np.mean([not r["reached"] for r in rows]) + np.mean([r["late"] for r in rows]))
     return {"score": float(score), "demos": rows, "length": length}
 
 

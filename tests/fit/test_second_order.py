@@ -227,6 +227,18 @@ def test_rollout_score_tells_the_demos_own_system_from_a_crawling_one():
         rollout_score(_linear_model(OSCILLATOR), _damped_oscillator_demos())
 
 
+def test_rollout_score_counts_a_late_arrival_against_the_candidate():
+    demos = state_demos(_damped_oscillator_demos())
+    exact = rollout_score(_linear_model(OSCILLATOR), demos)
+    late = rollout_score(_linear_model(0.6 * OSCILLATOR), demos)  # the same paths, 1/0.6 slower
+    assert all(r["late"] == 0.0 for r in exact["demos"])
+    assert all(r["reached"] for r in late["demos"]) and min(r["late"] for r in late["demos"]) > 0.1
+    rows = late["demos"]
+    expected = (np.mean([r["dtw_rel"] + r["missed_rel"] for r in rows])
+                + np.mean([r["late"] for r in rows]))
+    assert late["score"] == pytest.approx(expected, rel=1e-12) and late["score"] > exact["score"]
+
+
 def test_fit_state_demos_keeps_the_candidate_with_the_best_rollouts(monkeypatch):
     import seds_casadi.fit.state_candidates as so
 
