@@ -40,8 +40,9 @@ LYAPUNOV_CHOICES = ("identity", "learned", "auto")
 ``"auto"``: chosen between the two by validation (the identity when ``select = "bic"``); or a
 given matrix."""
 ROLLOUT = "rollout"
-"""The objective that refines a fit by its rollouts (:mod:`seds_casadi.fit.rollout_fit`),
-from the optimum of :data:`ROLLOUT_START` with the same ``K`` and metric."""
+"""The objective that refines a fit by its rollouts (:mod:`seds_casadi.fit.rollout_fit`; at
+order 2 :mod:`seds_casadi.fit.state_rollout`), from the optimum of :func:`rollout_start` with
+the same ``K`` and metric."""
 ROLLOUT_START = "likelihood"
 ROLLOUT_START_ORDER_2 = "mse"
 """At order 2 the refinement starts from the SEDS-MSE candidates' best
@@ -62,9 +63,12 @@ held-out table: SEDS-Likelihood, K = 6, learned P against the paper's P = I, SED
 selection by validation). :class:`FitConfig`'s own defaults are the paper's (``P = I``)."""
 RECOMMENDED_ORDER_2 = {"n_components": 6, "objective": "mse", "lyapunov": "identity"}
 """The same at order 2, from the random loop tasks (docs/benchmarks.md, the loop table):
-SEDS-MSE with P = I in the per-block scaled state, over :data:`VELOCITY_SCALES`, made 29 of 40;
-SEDS-Likelihood keeps ``xdot = v`` nearly exact, and with a learned P made the loops but reached
-the target late (2 of the 7 tasks it finished, at about ten times the fit time)."""
+SEDS-MSE with P = I in the per-block scaled state, over :data:`VELOCITY_SCALES`, the candidate
+whose rollouts reproduce the demos best (timing included) kept: 27 of 33 dev tasks, 28 of 40
+held-out; SEDS-Likelihood keeps ``xdot = v`` nearly exact, and with a learned P made the loops
+but reached the target late (2 of the 7 tasks it finished, at about ten times the fit time).
+``objective = "rollout"`` refines the chosen candidate by its state rollouts
+(:mod:`seds_casadi.fit.state_rollout`) at about twice the fit time."""
 VELOCITY_SCALES = (8.0, 4.0, 16.0, 2.0, 1.0)
 """Order 2: the velocity block's scalar over the RMS speed, one candidate fit each, the one
 whose rollouts reproduce the demos best kept (:func:`~seds_casadi.fit.second_order.fit_state_demos`;
@@ -130,8 +134,9 @@ class FitConfig:
     k_range : tuple (k_min, k_max), optional
         Inclusive range of ``K`` for the choice.
     objective : {"likelihood", "mse", "direction", "rollout"}
-        ``"rollout"``: the likelihood fit, then refined by its rollouts on the demos
-        (first order; needs demos).
+        ``"rollout"``: the fit of :func:`rollout_start` (the likelihood at order 1, the
+        SEDS-MSE candidates at order 2), then refined by its rollouts on the demos (needs
+        demos).
     n_starts : int
         EM seeds ``seed, seed + 1, ...``; the best certified solve is kept.
     seed : int

@@ -119,7 +119,9 @@ def fit_state_demos(demos: Demos, config: FitConfig, *, scaling: str = "blocks",
     SEDS-MSE on 20 other tasks (seeds 40-59): one fit at scale 8 succeeded on 9, at 16 on 12;
     the best-scored of scales 4, 8 and 16 on 16 (17 had a successful candidate); of those
     three at EM seeds 0 and 1, on 17 (of 18).  More candidates of poorer scales (1, 2, 32)
-    lowered it: the score then picks a wrong one more often.
+    lowered it: the score then picks a wrong one more often.  With the lateness term
+    (:func:`rollout_score`), the best-scored of the five default scales made 27 of 33 dev
+    tasks (seeds 0-32) against 24 without it (28 had a successful candidate).
 
     Parameters
     ----------
