@@ -40,9 +40,13 @@ LYAPUNOV_CHOICES = ("identity", "learned", "auto")
 ``"auto"``: chosen between the two by validation (the identity when ``select = "bic"``); or a
 given matrix."""
 ROLLOUT = "rollout"
-"""The objective that refines a fit by its rollouts (:mod:`seds_casadi.fit.rollout_fit`),
-from the optimum of :data:`ROLLOUT_START` with the same ``K`` and metric."""
+"""The objective that refines a fit by its rollouts (:mod:`seds_casadi.fit.rollout_fit`; at
+order 2 :mod:`seds_casadi.fit.state_rollout`), from the optimum of :func:`rollout_start` with
+the same ``K`` and metric."""
 ROLLOUT_START = "likelihood"
+ROLLOUT_START_ORDER_2 = "mse"
+"""At order 2 the refinement starts from the SEDS-MSE candidates' best
+(:func:`~seds_casadi.fit.state_candidates.fit_state_demos`): the likelihood's fits crawl there."""
 FIT_OBJECTIVES = (*OBJECTIVES, ROLLOUT)
 """What ``objective`` accepts: the NLP objectives and the rollout refinement."""
 SELECTIONS = ("bic", "validation")
@@ -66,9 +70,12 @@ RECOMMENDED_POOLED = {"n_components": 6, "objective": "likelihood", "lyapunov": 
 """The same from pooled arrays (no demos to roll out): SEDS-Likelihood, ``K = 6``, learned ``P``."""
 RECOMMENDED_ORDER_2 = {"n_components": 6, "objective": "mse", "lyapunov": "identity"}
 """The same at order 2, from the random loop tasks (docs/benchmarks.md, the loop table):
-SEDS-MSE with P = I in the per-block scaled state, over :data:`VELOCITY_SCALES`, made 29 of 40;
-SEDS-Likelihood keeps ``xdot = v`` nearly exact, and with a learned P made the loops but reached
-the target late (2 of the 7 tasks it finished, at about ten times the fit time)."""
+SEDS-MSE with P = I in the per-block scaled state, over :data:`VELOCITY_SCALES`, the candidate
+whose rollouts reproduce the demos best (timing included) kept: 27 of 33 dev tasks, 28 of 40
+held-out; SEDS-Likelihood keeps ``xdot = v`` nearly exact, and with a learned P made the loops
+but reached the target late (2 of the 7 tasks it finished, at about ten times the fit time).
+``objective = "rollout"`` refines the chosen candidate by its state rollouts
+(:mod:`seds_casadi.fit.state_rollout`) at about twice the fit time."""
 BIC_K_RANGE = (1, 10)
 """The range of ``K`` that a BIC choice (``n_components = "bic"``) without a range sweeps."""
 VALIDATION_K_RANGE = (4, 8)
@@ -80,6 +87,11 @@ the ratio sets the stiffness condition (b) leaves, :class:`~seds_casadi.fit.seco
 The first is the one used where a single fit is made (a warm start, the validation folds).
 Loops need a stiff scaling (4-16); a plain spring-like approach needs about 1 (a damped
 oscillator: DTW per point 0.075 with 4-16 against 0.012 with 1), hence both."""
+
+
+def rollout_start(order: int) -> str:
+    """The objective whose optimum the rollout refinement starts from at motion ``order``."""
+    return ROLLOUT_START_ORDER_2 if order == 2 else ROLLOUT_START
 
 
 def recommended(order: int, n_demos: int | None = None) -> dict:
@@ -197,8 +209,9 @@ class FitConfig:
     k_range : tuple (k_min, k_max), optional
         Inclusive range of ``K`` for the choice.
     objective : {"likelihood", "mse", "direction", "rollout"}
-        ``"rollout"``: the likelihood fit, then refined by its rollouts on the demos
-        (first order; needs demos).
+        ``"rollout"``: the fit of :func:`rollout_start` (the likelihood at order 1, the
+        SEDS-MSE candidates at order 2), then refined by its rollouts on the demos (needs
+        demos).
     n_starts : int
         EM seeds ``seed, seed + 1, ...``; the best certified solve is kept.
     seed : int
