@@ -36,7 +36,8 @@ def fit_both(raw):
     """The first-order and the second-order estimator, fitted on the loop demos."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", SolverWarning)  # the iteration limit; reported below
-        first = SEDS(n_components=7, lyapunov="identity").fit(preprocess(raw, subsample=SUBSAMPLE))
+        first = SEDS(n_components=7, objective="likelihood", lyapunov="identity").fit(
+            preprocess(raw, subsample=SUBSAMPLE))
         states = preprocess(raw, subsample=SUBSAMPLE, motion_order=2)
         # the setup docs/theory.md section 8 describes: the likelihood, learned P, s_v the RMS speed
         second = SEDS(order=2, n_components=7, objective="likelihood", lyapunov="learned",

@@ -68,7 +68,7 @@ def main(shapes: list[str], k: int, out_dir: Path) -> int:
     axes = np.atleast_1d(fig.subplots(1, len(shapes)))
     for ax, shape in zip(axes, shapes, strict=True):
         demos = protocol_p1(load_lasa(shape))
-        est = SEDS(n_components=k, lyapunov="identity").fit(demos)
+        est = SEDS(n_components=k, objective="likelihood", lyapunov="identity").fit(demos)
         e, n_routes = panel(ax, shape, est, demos)
         r = est.verification_.rollouts
         print(f"{shape}: {est.verification_.statement}; {n_routes} routes; eq. 23 = {e:.3f}; "

@@ -30,7 +30,7 @@ def models(demos) -> list:
     """(label, field) of the three methods, in the paper's order."""
     gmr = fit_em(demos.X, demos.Xd, 6, random_state=0)
     gpr = GPRBaseline().fit(demos)
-    seds = SEDS(n_components=6, lyapunov="identity").fit(demos).model_
+    seds = SEDS(n_components=6, objective="likelihood", lyapunov="identity").fit(demos).model_
     return [("GMR (EM only)", gmr), ("GPR", gpr), ("SEDS-Likelihood", seds)]
 
 

@@ -49,7 +49,7 @@ def scenarios(model, demos) -> dict:
 def main(shape: str, out_dir: Path) -> int:
     out_dir.mkdir(parents=True, exist_ok=True)
     demos = protocol_p1(load_lasa(shape))
-    model = SEDS(n_components=5, lyapunov="identity").fit(demos).model_
+    model = SEDS(n_components=5, objective="likelihood", lyapunov="identity").fit(demos).model_
     runs = scenarios(model, demos)
     fig = Figure(figsize=(12, 5), layout="constrained")
     ax, ax_d = fig.subplots(1, 2)

@@ -42,7 +42,7 @@ def main(shape: str, out_dir: Path) -> int:
     out_dir.mkdir(parents=True, exist_ok=True)
     everything = protocol_p1(load_lasa(shape))
     old, new = split(everything)
-    est = SEDS(n_components=K, warm_start=True, lyapunov="identity").fit(old)
+    est = SEDS(n_components=K, warm_start=True, objective="likelihood", lyapunov="identity").fit(old)
     previous = est.model_
     print(f"previous (4 demos): {est.verification_.statement}; {scores(previous, old, new)}")
     t0 = time.perf_counter()
@@ -52,7 +52,7 @@ def main(shape: str, out_dir: Path) -> int:
           f"{scores(est.model_, old, new)}; {warm_s:.2f} s; start: "
           f"{est.solve_result_.info['warm_start']['message']}")
     t0 = time.perf_counter()
-    fresh = SEDS(n_components=K, lyapunov="identity").fit(everything)
+    fresh = SEDS(n_components=K, objective="likelihood", lyapunov="identity").fit(everything)
     print(f"fresh (7 demos): {fresh.verification_.statement}; {scores(fresh.model_, old, new)}; "
           f"{time.perf_counter() - t0:.2f} s")
     fig = Figure(figsize=(11, 5), layout="constrained")

@@ -22,7 +22,7 @@ def main(shape: str, out_dir: Path) -> int:
     out_dir.mkdir(parents=True, exist_ok=True)
     demos = protocol_p1(load_lasa(shape))
     gmr = fit_em(demos.X, demos.Xd, 6, random_state=0)
-    seds = SEDS(n_components=6, lyapunov="identity").fit(demos)
+    seds = SEDS(n_components=6, objective="likelihood", lyapunov="identity").fit(demos)
     fig = Figure(figsize=(11, 10), layout="constrained")
     axes = fig.subplots(2, 2)
     for col, (label, model) in enumerate((("GMR (EM only)", gmr), ("SEDS-Likelihood", seds.model_))):

@@ -26,7 +26,7 @@ def main(shape: str, out_dir: Path) -> int:
     axes = fig.subplots(2, 2)
     E = demos.X - demos.target
     for col, lyapunov in enumerate(("identity", "learned")):
-        est = SEDS(n_components=6, lyapunov=lyapunov).fit(demos)
+        est = SEDS(n_components=6, objective="likelihood", lyapunov=lyapunov).fit(demos)
         model, report = est.model_, est.verification_
         e = eq23(demos.Xd, est.predict(demos.X))
         away = fraction_away(E, demos.Xd, model.metric)

@@ -35,7 +35,7 @@ def point_on(path: np.ndarray, fraction: float) -> np.ndarray:
 def main(out_dir: Path) -> int:
     out_dir.mkdir(parents=True, exist_ok=True)
     demos = synthetic_nonlinear(STARTS, n_steps=80, dt=0.05)
-    est = SEDS(n_components=3).fit(demos)
+    est = SEDS(n_components=3, objective="likelihood", lyapunov="learned").fit(demos)
     print(f"model: {est.verification_.statement}")
     plain = rollout(est.model_, STARTS, attractor=demos.target)
     obstacles = [Obstacle(point_on(plain.trajectories[0], 0.5), [0.5, 0.3, 0.4],

@@ -62,7 +62,7 @@ def scenarios(model, demos) -> dict:
 def main(shape: str, out_dir: Path) -> int:
     out_dir.mkdir(parents=True, exist_ok=True)
     demos = protocol_p1(load_lasa(shape))
-    model = SEDS(n_components=5, lyapunov="identity").fit(demos).model_
+    model = SEDS(n_components=5, objective="likelihood", lyapunov="identity").fit(demos).model_
     starts = np.array([demo.positions[0] for demo in demos.demos])
     plain = rollout(model, starts, attractor=demos.target)
     fig = Figure(figsize=(15, 5.2), layout="constrained")

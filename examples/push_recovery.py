@@ -27,7 +27,7 @@ MAX_SPEED = 4.0
 def main(out_dir: Path) -> int:
     out_dir.mkdir(parents=True, exist_ok=True)
     demos = synthetic_nonlinear(STARTS, n_steps=80, dt=0.05)
-    est = SEDS(n_components=3).fit(demos)
+    est = SEDS(n_components=3, objective="likelihood", lyapunov="learned").fit(demos)
     print(f"model: {est.verification_.statement}")
     res = rollout(est.model_, STARTS, attractor=demos.target, pushes=PUSHES, max_speed=MAX_SPEED)
     for i in range(len(STARTS)):

@@ -238,8 +238,10 @@ class SEDS:
         """
         self._check_params()  # bad parameters before the data are looked at
         X, Xd, attractor, demos = _fit_inputs(X, Xd, attractor, self.order)
-        config = self._check_params(n_demos=0 if demos is None else len(demos.demos))
         init_model = getattr(self, "model_", None) if self.warm_start else None
+        # a warm start has its K and leaves no demo out: the recommendation without validation
+        n_demos = 0 if demos is None else 1 if init_model is not None else len(demos.demos)
+        config = self._check_params(n_demos=n_demos)
         outcome = learn(X, Xd, attractor, config, log=progress if self.verbose else quiet,
                         init_model=init_model, demos=demos)
         report = verify(outcome.result.model, demos, margin=outcome.result.margin,

@@ -92,6 +92,8 @@ def _fit_rollout(X, Xd, attractor, config, log, log_dir, init_model, demos) -> F
                                      "objective_value": start.objective_value,
                                      "iterations": start.iterations,
                                      **_selection(start)}
+    if "warm_start" in (start.info or {}):  # what the warm start needed stays on the result
+        refined.info["warm_start"] = start.info["warm_start"]
     outcome.result = refined
     outcome.certified = is_certified(refined.model, refined.margin)
     return outcome
