@@ -91,7 +91,8 @@ def current_run(note: str = "") -> tuple[str, dict]:
 
 
 def _flags(argv: list[str]) -> list[str]:
-    """The command's arguments without ``--note TEXT`` (the note is recorded on its own)."""
+    """The command's arguments without ``--note TEXT`` (the note is recorded on its own), an
+    absolute path as ``DIR`` (it names one machine's folder, e.g. ``--baseline DIR``)."""
     out, skip = [], False
     for arg in argv:
         if skip:
@@ -99,7 +100,7 @@ def _flags(argv: list[str]) -> list[str]:
         elif arg == "--note":
             skip = True
         elif not arg.startswith("--note="):
-            out.append(arg)
+            out.append("DIR" if os.path.isabs(arg) else arg)
     return out
 
 

@@ -157,7 +157,7 @@ def read_mat(path: PathLike, target: ArrayLike | None = None) -> GMM:
     check_input_file(path, ".mat model")
     try:
         data = scipy.io.loadmat(str(path), squeeze_me=False)
-    except NotImplementedError:  # scipy's answer to a v7.3 (HDF5) file
+    except NotImplementedError:  # how scipy refuses a v7.3 (HDF5) file: the user's to convert
         raise InputError(f"{path}: a MATLAB v7.3 (HDF5) file; save it with save(..., '-v7')") from None
     except (OSError, ValueError, TypeError, MatReadError) as exc:
         raise InputError(f"{path}: expected a MATLAB .mat file, got unreadable content ({exc})") from None

@@ -84,8 +84,8 @@ def sample_product(A, B, n_dims: int):
     if n_dims >= BLAS_MIN_DIMS:
         try:
             return ca.mtimes(A, B.T, "classic")
-        except (TypeError, NotImplementedError):  # a CasADi before BLAS plugins (3.8)
-            pass
+        except (TypeError, NotImplementedError):  # CasADi before 3.8 has no BLAS product:
+            pass  # the reference product below gives the same sums
     return A @ B.T
 
 
